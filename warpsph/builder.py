@@ -1,0 +1,237 @@
+"""ModelBuilder: host-side, mutable; collects layers, particles and walls, then
+``finalize()`` uploads them to a device as a :class:`~warpsph.model.Model`."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import warp as wp
+
+from . import geometry
+from .config import MaterialWater, Scene
+from .kernels_space import Plates, Space
+from .model import PHASE_WATER, LayerModel, Model, WallModel
+from .params import ConfigError
+from .smoothing import SUPPORT, cubic_norm
+
+VARIABLE_H_LIMIT = 1.05
+"""With variable h, h is capped at this multiple of h0 so the grid radius stays valid."""
+
+
+def tait_density_np(p, material: MaterialWater):
+    """Inverse Tait equation: rho = rho0 (p/B + 1)^(1/gamma), B = rho0 c0^2/gamma."""
+    b = material.density * material.sound_speed**2 / material.gamma
+    return material.density * np.power(np.maximum(np.asarray(p) / b + 1.0, 1e-6), 1.0 / material.gamma)
+
+
+class ModelBuilder:
+    """Collects the pieces of a model.
+
+    Args:
+        dim: 2 or 3. Positions are 3-vectors; in 2-D z = 0.
+        dx: particle spacing [m]; particles of every layer sit on one lattice.
+        domain_lo, domain_hi: the region particles may occupy [m].
+        h_factor: h = h_factor * dx.
+        gravity: body force per unit mass [m/s^2].
+        periodic: periodic flag per axis.
+        variable_h: whether the solver updates h from mass and density.
+    """
+
+    def __init__(self, dim, dx, domain_lo, domain_hi, h_factor=1.3, gravity=(0.0, -9.81),
+                 periodic=None, variable_h=False):
+        if dim not in (2, 3):
+            raise ConfigError(f"dim = {dim}: must be 2 or 3")
+        self.dim = dim
+        self.dx = float(dx)
+        self.h_factor = float(h_factor)
+        self.variable_h = bool(variable_h)
+        self.domain_lo = self._vec(domain_lo)
+        self.domain_hi = self._vec(domain_hi)
+        self.gravity = self._vec(gravity)
+        per = list(periodic or [False] * dim) + [False] * (3 - dim)
+        self.periodic = tuple(bool(p) for p in per[:3])
+        self._layers: dict[str, dict] = {}
+        self._walls: list[geometry.WallParticles] = []
+        self._plates: list[geometry.Plate] = []
+
+    def _vec(self, v) -> np.ndarray:
+        out = np.zeros(3)
+        out[: len(v)] = v
+        return out
+
+    @property
+    def smoothing_length(self) -> float:
+        return self.h_factor * self.dx
+
+    @property
+    def default_wall_layers(self) -> int:
+        """Ghost layers covering the support 2h from a particle dx/2 in front of the face."""
+        return int(math.ceil(SUPPORT * self.h_factor))
+
+    # ---- layers and particles -------------------------------------------------
+
+    def add_water(self, material: MaterialWater, name: str = "water"):
+        """Add a water layer with this material."""
+        self._layers[name] = dict(phase=PHASE_WATER, material=material, x=[], v=[], rho=[])
+
+    def add_particles(self, layer: str, position, velocity=None, density=None):
+        """Add particles (N, dim or 3) with optional velocity and density to a layer."""
+        lay = self._layers[layer]
+        pos = np.zeros((len(position), 3))
+        pos[:, : np.shape(position)[1]] = position
+        vel = np.zeros_like(pos)
+        if velocity is not None:
+            vel[:, : np.shape(velocity)[-1]] = velocity
+        rho = np.full(len(pos), lay["material"].density) if density is None else np.asarray(density, float)
+        lay["x"].append(pos)
+        lay["v"].append(vel)
+        lay["rho"].append(rho)
+
+    def add_block(self, layer: str, lo, hi, velocity=None, pressure: str = "hydrostatic"):
+        """Fill the box [lo, hi] with lattice particles.
+
+        ``pressure = "hydrostatic"``: p = rho0 g.(x - s), s the block corner highest
+        against gravity, so the block top is a free surface; the density follows
+        from the inverse Tait equation.
+        """
+        lay = self._layers[layer]
+        mat = lay["material"]
+        pos = geometry.lattice(lo, hi, self.dx, self.dim)
+        if pressure == "hydrostatic" and np.any(self.gravity):
+            corners = np.array(np.meshgrid(*[[lo[k], hi[k]] for k in range(self.dim)], indexing="ij"))
+            corners = corners.reshape(self.dim, -1).T
+            c3 = np.zeros((len(corners), 3))
+            c3[:, : self.dim] = corners
+            top = c3[np.argmax(-(c3 @ self.gravity))]
+            p = mat.density * ((pos - top) @ self.gravity)
+            rho = tait_density_np(p, mat)
+        else:
+            rho = np.full(len(pos), mat.density)
+        vel = None if velocity is None else np.repeat(np.asarray(velocity, float)[None], len(pos), 0)
+        self.add_particles(layer, pos, vel, rho)
+
+    # ---- walls -----------------------------------------------------------------
+
+    def _wall(self, pos, normal, slip, velocity, side=None):
+        m = len(pos)
+        v = np.zeros((m, 3))
+        if velocity is not None:
+            v[:, : len(velocity)] = velocity
+        self._walls.append(geometry.WallParticles(
+            position=pos, normal=normal,
+            side=np.full(m, -1, np.int32) if side is None else side.astype(np.int32),
+            slip=np.full(m, 0 if slip == "no-slip" else 1, np.int32), velocity=v))
+
+    def add_wall_box(self, lo, hi, open_sides=(), slip="no-slip", velocity=None, layers=0):
+        """Ghost walls around the box [lo, hi] except ``open_sides`` and periodic axes."""
+        pos, normal = geometry.box_wall(lo, hi, self.dx, self.dim, layers or self.default_wall_layers,
+                                        tuple(open_sides), self.periodic)
+        self._wall(pos, normal, slip, velocity)
+
+    def add_wall_polyline(self, points, fluid_side="left", slip="no-slip", velocity=None, layers=0):
+        """2-D ghost wall behind a polyline, the fluid on ``fluid_side``."""
+        pos, normal = geometry.polyline_wall(points, self.dx, layers or self.default_wall_layers, fluid_side)
+        self._wall(pos, normal, slip, velocity)
+
+    def add_wall_plate(self, p0, p1, thickness, slip="no-slip", velocity=None, layers=0):
+        """A thin internal wall (sheet pile) along p0 -> p1; each side sees only its own ghosts."""
+        plate = geometry.Plate.from_segment(p0, p1, thickness, self.dim,
+                                            self.domain_lo[2], self.domain_hi[2])
+        k = len(self._plates)
+        self._plates.append(plate)
+        for pos, normal, tag in plate.ghosts(self.dx, self.dim, layers or self.default_wall_layers, k):
+            self._wall(pos, normal, slip, velocity, side=tag)
+
+    # ---- finalize -------------------------------------------------------------
+
+    def _drop_overlaps(self, x: np.ndarray, walls: geometry.WallParticles) -> np.ndarray:
+        """Mask of particles kept: not on an ordinary ghost site, not inside a plate."""
+        keep = np.ones(len(x), bool)
+        for plate in self._plates:
+            keep &= ~plate.solid(x, self.dim)
+        ordinary = walls.position[walls.side < 0]
+        if len(ordinary) and len(x):
+            from scipy.spatial import cKDTree  # noqa: PLC0415  (build-time only)
+
+            d, _ = cKDTree(ordinary).query(x, k=1)
+            keep &= d > 0.49 * self.dx
+        return keep
+
+    def finalize(self, device=None) -> Model:
+        """Upload everything to ``device`` and return the Model."""
+        device = str(wp.get_device(device))
+        walls = geometry.WallParticles.concat(self._walls)
+        h0 = self.smoothing_length
+        radius = SUPPORT * h0 * (VARIABLE_H_LIMIT if self.variable_h else 1.0)
+        layers = {}
+        for name, lay in self._layers.items():
+            if not lay["x"]:
+                continue
+            x = np.concatenate(lay["x"])
+            v = np.concatenate(lay["v"])
+            rho = np.concatenate(lay["rho"])
+            keep = self._drop_overlaps(x, walls)
+            mat = lay["material"]
+            layers[name] = LayerModel(
+                name=name, phase=lay["phase"], count=int(keep.sum()),
+                particle_mass=mat.density * self.dx**self.dim, smoothing_length=h0, material=mat,
+                initial_position=x[keep], initial_velocity=v[keep], initial_density=rho[keep])
+        if not layers:
+            raise ConfigError("the model has no particles")
+
+        space = Space()
+        space.dim = self.dim
+        space.norm = cubic_norm(self.dim)
+        space.radius = radius
+        space.lo = wp.vec3(*self.domain_lo)
+        space.length = wp.vec3(*(self.domain_hi - self.domain_lo))
+        space.periodic = wp.vec3i(*[int(p) for p in self.periodic])
+        space.image_count = 3 ** sum(self.periodic)
+
+        plates = Plates()
+        arr = lambda attr: wp.array(np.array([getattr(p, attr) for p in self._plates]).reshape(-1, 3),
+                                    dtype=wp.vec3, device=device)
+        plates.p0, plates.u, plates.v, plates.normal = arr("p0"), arr("u"), arr("v"), arr("normal")
+        plates.count = len(self._plates)
+        plates.planar = int(self.dim == 2)
+
+        # Grid: cells of the search radius covering the domain plus wall layers, no aliasing
+        margin = (self.default_wall_layers + 2) * self.dx + radius
+        extent = self.domain_hi - self.domain_lo + 2 * margin
+        dims = [max(1, int(math.ceil(extent[k] / radius)) + 1) for k in range(3)]
+        if self.dim == 2:
+            dims[2] = 1
+        wall_grid = None
+        vec = lambda a: wp.array(np.asarray(a, np.float32).reshape(-1, 3), dtype=wp.vec3, device=device)
+        wall_pos = vec(walls.position)
+        if len(walls):
+            wall_grid = wp.HashGrid(*dims, device=device)
+            wall_grid.build(wall_pos, radius)
+        wm = WallModel(count=len(walls), volume=self.dx**self.dim, position=wall_pos, normal=vec(walls.normal),
+                       side=wp.array(walls.side, dtype=wp.int32, device=device),
+                       slip=wp.array(walls.slip, dtype=wp.int32, device=device),
+                       velocity=vec(walls.velocity), grid=wall_grid)
+        return Model(device=device, dim=self.dim, dx=self.dx, h_factor=self.h_factor, gravity=self.gravity,
+                     domain_lo=self.domain_lo, domain_hi=self.domain_hi, periodic=self.periodic, space=space,
+                     plates=plates, plate_count=len(self._plates), walls=wm, layers=layers,
+                     grid_dims=tuple(dims))
+
+
+def builder_from_scene(scene: Scene) -> ModelBuilder:
+    """A ModelBuilder holding every layer, block and wall of a scene."""
+    s = scene.solver
+    b = ModelBuilder(scene.dim, s.dx, scene.domain.lo, scene.domain.hi, s.h_factor, s.gravity,
+                     scene.domain.periodic, s.variable_h)
+    if scene.water is not None:
+        b.add_water(scene.water)
+    for blk in scene.block:
+        b.add_block(blk.layer, blk.lo, blk.hi, blk.velocity, blk.pressure)
+    for w in scene.wall:
+        if w.kind == "box":
+            b.add_wall_box(w.lo, w.hi, w.open or (), w.slip, w.velocity, w.layers)
+        elif w.kind == "polyline":
+            b.add_wall_polyline(w.points, w.fluid_side, w.slip, w.velocity, w.layers)
+        else:
+            b.add_wall_plate(w.p0, w.p1, w.thickness, w.slip, w.velocity, w.layers)
+    return b

@@ -1,0 +1,233 @@
+"""Scene configuration: typed dataclasses that a TOML scene file maps onto one to one.
+
+A scene file has the tables ``[scene]``, ``[domain]``, ``[solver]``,
+``[water]``, ``[output]`` and arrays of tables ``[[block]]`` (particle blocks) and
+``[[wall]]`` (ghost-particle walls). Units are SI throughout; lengths in metres,
+times in seconds. Vectors have ``dim`` entries (2 or 3). :func:`load_scene`
+validates everything before any kernel runs and raises
+:class:`~warpsph.params.ConfigError` naming the field, the value and the allowed
+range.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .params import ConfigError, check_number, from_dict, param, to_toml
+
+try:  # Python >= 3.11
+    import tomllib
+except ModuleNotFoundError:  # pragma: no cover
+    import tomli as tomllib
+
+AXES = "xyz"
+SIDES = ("x-", "x+", "y-", "y+", "z-", "z+")
+
+
+@dataclass(kw_only=True)
+class SceneInfo:
+    """What the scene is."""
+
+    name: str = param("scene", doc="short name")
+    description: str = param("", doc="one line on what the scene shows")
+    dim: int = param(2, doc="spatial dimension", ge=2, le=3)
+
+
+@dataclass(kw_only=True)
+class DomainConfig:
+    """The region particles may occupy; it sizes the neighbour grid."""
+
+    lo: list[float] = param(doc="lower corner", unit="m", length=(2, 3))
+    hi: list[float] = param(doc="upper corner", unit="m", length=(2, 3))
+    periodic: list[bool] = param(default_factory=lambda: [False, False], doc="periodic along each axis",
+                                 length=(2, 3))
+
+    def validate(self, path):
+        for k, (a, b) in enumerate(zip(self.lo, self.hi)):
+            if not b > a:
+                raise ConfigError(f"{path}.hi[{k}] = {b}: must be > {path}.lo[{k}] = {a}")
+
+
+@dataclass(kw_only=True)
+class SolverConfig:
+    """Discretisation and time stepping."""
+
+    dx: float = param(doc="initial particle spacing", unit="m", gt=0.0)
+    h_factor: float = param(1.3, doc="smoothing length h = h_factor * dx (support 2h)", gt=0.5, le=3.0)
+    t_end: float = param(1.0, doc="end time", unit="s", gt=0.0)
+    gravity: list[float] = param(default_factory=lambda: [0.0, -9.81], doc="body force per unit mass",
+                                 unit="m/s^2", length=(2, 3))
+    dt: float = param(0.0, doc="fixed time step, 0 = adaptive", unit="s", ge=0.0)
+    cfl: float = param(0.25, doc="acoustic Courant number: dt <= cfl h/(c0 + |v|max)", gt=0.0, le=1.0)
+    viscous_number: float = param(0.125, doc="dt <= viscous_number h^2/nu", gt=0.0, le=0.5)
+    force_number: float = param(0.25, doc="dt <= force_number sqrt(h/|a|max)", gt=0.0, le=1.0)
+    density: str = param("continuity", doc="density from", choices=("continuity", "summation"))
+    variable_h: bool = param(False, doc="update h = h_factor (m/rho)^(1/d) every step")
+    reorder_every: int = param(25, doc="sort particles by grid cell every N steps (0 = never)", ge=0)
+    max_steps: int = param(0, doc="stop after this many steps (0 = no limit)", ge=0)
+
+
+@dataclass(kw_only=True)
+class MaterialWater:
+    """Weakly compressible water: Tait equation of state and Newtonian viscosity."""
+
+    density: float = param(1000.0, doc="reference density rho0", unit="kg/m^3", gt=0.0)
+    sound_speed: float = param(doc="numerical sound speed c0 (>= 10 x the largest flow speed)",
+                               unit="m/s", gt=0.0)
+    gamma: float = param(7.0, doc="Tait exponent", ge=1.0, le=10.0)
+    viscosity: float = param(1.0e-6, doc="kinematic viscosity nu", unit="m^2/s", ge=0.0)
+    artificial_viscosity: float = param(0.0, doc="Monaghan alpha", ge=0.0, le=1.0)
+    density_diffusion: float = param(0.0, doc="delta-SPH coefficient delta (0.1 typical)", ge=0.0, le=1.0)
+
+
+@dataclass(kw_only=True)
+class BlockConfig:
+    """A box of particles on the lattice of spacing dx."""
+
+    lo: list[float] = param(doc="lower corner", unit="m", length=(2, 3))
+    hi: list[float] = param(doc="upper corner", unit="m", length=(2, 3))
+    layer: str = param("water", doc="layer the particles belong to", choices=("water",))
+    velocity: list[float] | None = param(None, doc="initial velocity", unit="m/s", length=(2, 3))
+    pressure: str = param("hydrostatic", doc="initial pressure: hydrostatic below the block top, or zero",
+                          choices=("hydrostatic", "zero"))
+
+    def validate(self, path):
+        for k, (a, b) in enumerate(zip(self.lo, self.hi)):
+            if not b > a:
+                raise ConfigError(f"{path}.hi[{k}] = {b}: must be > {path}.lo[{k}] = {a}")
+
+
+@dataclass(kw_only=True)
+class WallConfig:
+    """A wall of ghost particles (Adami et al. 2012).
+
+    kind = "box": the walls around the box [lo, hi] (the box is the fluid side),
+    except the sides listed in ``open``. kind = "polyline" (2-D): the wall lies
+    on ``fluid_side`` ("left"/"right" of the direction of travel) opposite to the
+    fluid. kind = "plate": a thin internal wall (a sheet pile) along the segment
+    p0 -> p1 of the given thickness, seen by each side on its own.
+    """
+
+    kind: str = param(doc="wall geometry", choices=("box", "polyline", "plate"))
+    slip: str = param("no-slip", doc="tangential condition", choices=("no-slip", "free-slip"))
+    velocity: list[float] | None = param(None, doc="wall velocity (tangential motion)", unit="m/s",
+                                         length=(2, 3))
+    layers: int = param(0, doc="ghost layers (0 = enough to cover the support 2h)", ge=0, le=10)
+    lo: list[float] | None = param(None, doc="box: lower corner of the fluid side", unit="m", length=(2, 3))
+    hi: list[float] | None = param(None, doc="box: upper corner of the fluid side", unit="m", length=(2, 3))
+    open: list[str] | None = param(None, doc="box: sides without a wall, e.g. ['y+']")
+    points: list[list[float]] | None = param(None, doc="polyline: vertices", unit="m")
+    fluid_side: str = param("left", doc="polyline: side of the fluid", choices=("left", "right"))
+    p0: list[float] | None = param(None, doc="plate: one end of the mid-line (e.g. the tip)", unit="m",
+                                   length=(2, 3))
+    p1: list[float] | None = param(None, doc="plate: other end of the mid-line", unit="m", length=(2, 3))
+    thickness: float = param(0.0, doc="plate: thickness", unit="m", ge=0.0)
+
+    def validate(self, path):
+        need = {"box": ("lo", "hi"), "polyline": ("points",), "plate": ("p0", "p1")}[self.kind]
+        for name in need:
+            if getattr(self, name) is None:
+                raise ConfigError(f"{path}.{name}: required for kind = {self.kind!r}")
+        if self.kind == "box":
+            for k, (a, b) in enumerate(zip(self.lo, self.hi)):
+                if not b > a:
+                    raise ConfigError(f"{path}.hi[{k}] = {b}: must be > {path}.lo[{k}] = {a}")
+            for s in self.open or []:
+                if s not in SIDES:
+                    raise ConfigError(f"{path}.open = {self.open!r}: entries must be among {', '.join(SIDES)}")
+        if self.kind == "polyline":
+            if len(self.points) < 2 or any(len(p) != 2 for p in self.points):
+                raise ConfigError(f"{path}.points: needs at least 2 vertices of 2 coordinates")
+            for i, p in enumerate(self.points):
+                for k, c in enumerate(p):
+                    check_number(f"{path}.points[{i}][{k}]", c, {})
+        if self.kind == "plate":
+            if self.thickness <= 0.0:
+                raise ConfigError(f"{path}.thickness = {self.thickness}: must be > 0 for a plate")
+            if math.dist(self.p0, self.p1) == 0.0:
+                raise ConfigError(f"{path}.p1 = {self.p1}: must differ from p0")
+
+
+@dataclass(kw_only=True)
+class OutputConfig:
+    """What the run writes."""
+
+    frames: int = param(50, doc="number of output frames after the initial one", ge=1, le=100000)
+    usd: bool = param(False, doc="write a USD point-cloud animation (needs usd-core)")
+    h5: bool = param(True, doc="write HDF5 frames (+ XDMF sidecar for ParaView)")
+
+
+@dataclass(kw_only=True)
+class Scene:
+    """A whole scene: what a TOML scene file holds."""
+
+    scene: SceneInfo
+    domain: DomainConfig
+    solver: SolverConfig
+    water: MaterialWater | None = None
+    output: OutputConfig = param(default_factory=OutputConfig)
+    block: list[BlockConfig] = param(default_factory=list)
+    wall: list[WallConfig] = param(default_factory=list)
+
+    @property
+    def dim(self) -> int:
+        return self.scene.dim
+
+    def validate(self, path=""):
+        d = self.dim
+        _dims(self.domain, ("lo", "hi", "periodic"), d, "domain")
+        _dims(self.solver, ("gravity",), d, "solver")
+        for i, b in enumerate(self.block):
+            _dims(b, ("lo", "hi", "velocity"), d, f"block[{i}]")
+            if b.layer == "water" and self.water is None:
+                raise ConfigError(f"block[{i}].layer = 'water': the scene has no [water] table")
+            for k in range(d):
+                if b.lo[k] < self.domain.lo[k] or b.hi[k] > self.domain.hi[k]:
+                    raise ConfigError(f"block[{i}] = [{b.lo}, {b.hi}]: must lie inside the domain "
+                                      f"[{self.domain.lo}, {self.domain.hi}]")
+        for i, w in enumerate(self.wall):
+            _dims(w, ("lo", "hi", "velocity", "p0", "p1"), d, f"wall[{i}]")
+            if w.kind == "polyline" and d != 2:
+                raise ConfigError(f"wall[{i}].kind = 'polyline': only in 2-D scenes")
+        if not self.block:
+            raise ConfigError("block: the scene has no particle blocks")
+        ext = min(b - a for a, b in zip(self.domain.lo, self.domain.hi))
+        support = 2.0 * self.solver.h_factor * self.solver.dx
+        for k in range(d):
+            if self.domain.periodic[k] and self.domain.hi[k] - self.domain.lo[k] < 2.0 * support:
+                raise ConfigError(f"domain: periodic axis {AXES[k]} is shorter than twice the support 2h = "
+                                  f"{support:g} m")
+        if ext < self.solver.dx:
+            raise ConfigError(f"solver.dx = {self.solver.dx}: larger than the domain ({ext:g} m)")
+
+
+def _dims(obj, names, d, path):
+    for name in names:
+        v = getattr(obj, name)
+        if v is not None and len(v) != d:
+            raise ConfigError(f"{path}.{name} = {v!r}: must have {d} entries (scene.dim = {d})")
+
+
+def scene_from_dict(data: dict) -> Scene:
+    """Validate a parsed TOML document and build the Scene."""
+    return from_dict(Scene, data, "")
+
+
+def load_scene(path_or_text: str, is_text: bool = False) -> Scene:
+    """Read a scene from a TOML file path (or TOML text with ``is_text=True``)."""
+    if is_text:
+        text = path_or_text
+    else:
+        with open(path_or_text, "rb") as fh:
+            text = fh.read().decode("utf-8")
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"scene file is not valid TOML: {exc}") from None
+    return scene_from_dict(data)
+
+
+def scene_to_toml(scene: Scene) -> str:
+    """The scene as a commented TOML document that :func:`load_scene` reads back."""
+    return to_toml(scene)

@@ -1,0 +1,126 @@
+"""Warp structs and functions shared by every neighbour loop.
+
+- :class:`Space`: dimension, smoothing-function constants, the search radius
+  and periodic images. A neighbour loop visits ``space.image_count`` images of
+  the query point (1 without periodic axes); image k shifts the point by -L, 0
+  or +L along each periodic axis and is skipped unless the point lies within
+  one search radius of the matching boundary.
+- :class:`Plates`: thin internal walls (sheet piles). A pair of particles whose
+  connecting segment crosses a plate does not interact, and a plate's ghost
+  particles are seen only by the fluid on their own side.
+"""
+
+from __future__ import annotations
+
+import warp as wp
+
+wp.set_module_options({"enable_backward": False})
+
+
+@wp.struct
+class Space:
+    """Geometry of the particle space, read by every neighbour loop."""
+
+    dim: int  # 2 or 3
+    norm: float  # C_d of the cubic B-spline
+    radius: float  # neighbour search radius = support 2h (of the largest h) [m]
+    lo: wp.vec3  # domain lower corner [m]
+    length: wp.vec3  # domain extent along each axis [m]
+    periodic: wp.vec3i  # 1 where the axis is periodic
+    image_count: int  # 3^(number of periodic axes)
+
+
+@wp.struct
+class Plates:
+    """Thin internal walls: parallelograms p0 + a u + b v, a, b in [0, 1]."""
+
+    p0: wp.array(dtype=wp.vec3)
+    u: wp.array(dtype=wp.vec3)
+    v: wp.array(dtype=wp.vec3)
+    normal: wp.array(dtype=wp.vec3)
+    count: int
+    planar: int  # 1 in 2-D: the b-range is not checked
+
+
+@wp.func
+def image_shift(space: Space, p: wp.vec3, k: int) -> wp.vec3:
+    """Shift of periodic image k of point p, or a huge vector if the image is not needed.
+
+    k is read in base 3 over the periodic axes: digit 0 -> no shift, 1 -> +L
+    (p near the low end), 2 -> -L (p near the high end).
+    """
+    shift = wp.vec3(0.0)
+    needed = True
+    code = k
+    for axis in range(3):
+        if space.periodic[axis] != 0:
+            digit = code % 3
+            code = code // 3
+            if digit == 1:
+                if p[axis] - space.lo[axis] > space.radius:
+                    needed = False
+                shift[axis] = space.length[axis]
+            elif digit == 2:
+                if space.lo[axis] + space.length[axis] - p[axis] > space.radius:
+                    needed = False
+                shift[axis] = -space.length[axis]
+    if not needed:
+        shift = wp.vec3(1.0e30)
+    return shift
+
+
+@wp.func
+def image_valid(shift: wp.vec3) -> bool:
+    """False for the marker that image_shift returns for an unneeded image."""
+    return shift[0] < 1.0e29
+
+
+@wp.func
+def wrap_periodic(space: Space, p: wp.vec3) -> wp.vec3:
+    """Bring p back into [lo, lo + L) along periodic axes."""
+    q = p
+    for axis in range(3):
+        if space.periodic[axis] != 0:
+            L = space.length[axis]
+            rel = q[axis] - space.lo[axis]
+            q[axis] = space.lo[axis] + rel - L * wp.floor(rel / L)
+    return q
+
+
+@wp.func
+def plate_blocks(plates: Plates, xa: wp.vec3, xb: wp.vec3) -> bool:
+    """True if the segment xa -> xb crosses one of the plates' mid-surfaces."""
+    for k in range(plates.count):
+        n = plates.normal[k]
+        p0 = plates.p0[k]
+        sa = wp.dot(xa - p0, n)
+        sb = wp.dot(xb - p0, n)
+        if sa * sb < 0.0:
+            t = sa / (sa - sb)
+            c = xa + t * (xb - xa) - p0
+            u = plates.u[k]
+            a = wp.dot(c, u) / wp.dot(u, u)
+            if a >= 0.0 and a <= 1.0:
+                if plates.planar != 0:
+                    return True
+                v = plates.v[k]
+                b = wp.dot(c, v) / wp.dot(v, v)
+                if b >= 0.0 and b <= 1.0:
+                    return True
+    return False
+
+
+@wp.func
+def plate_side_sees(plates: Plates, side_tag: int, x: wp.vec3) -> bool:
+    """Whether a fluid point x sees a wall particle with this side tag.
+
+    Tag -1: an ordinary wall, always seen. Tag 2k + s: a ghost of plate k serving
+    side s (0 = the side the normal points to), seen only from that side.
+    """
+    if side_tag < 0:
+        return True
+    k = side_tag // 2
+    s = wp.dot(x - plates.p0[k], plates.normal[k])
+    if side_tag % 2 == 0:
+        return s > 0.0
+    return s < 0.0

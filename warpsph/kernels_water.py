@@ -1,0 +1,446 @@
+"""Warp kernels of the water layer (weakly compressible SPH).
+
+Each kernel is one pass between barriers; inputs first, outputs last. The step
+order is in :mod:`warpsph.solver`. Notation: a = this particle, b = neighbour,
+x_ab = x_a - x_b, v_ab = v_a - v_b, grad_a W_ab = x_ab F(r, h) (see
+:mod:`warpsph.smoothing`), h_ab = (h_a + h_b)/2, eta^2 = 0.01 h_ab^2.
+"""
+
+from __future__ import annotations
+
+import warp as wp
+
+from .kernels_space import Plates, Space, image_shift, image_valid, plate_blocks, plate_side_sees, wrap_periodic
+from .smoothing import cubic_f, cubic_w
+
+wp.set_module_options({"enable_backward": False})
+
+
+@wp.struct
+class WaterParams:
+    """Water constants passed to every water kernel (host-precomputed)."""
+
+    rho0: float  # reference density [kg/m^3]
+    c0: float  # numerical sound speed [m/s]
+    gamma: float  # Tait exponent
+    b: float  # Tait stiffness B = rho0 c0^2 / gamma [Pa]
+    mass: float  # particle mass m [kg]
+    mu: float  # dynamic viscosity mu = rho0 nu [Pa s]
+    alpha: float  # Monaghan artificial viscosity coefficient
+    delta: float  # delta-SPH density diffusion coefficient
+    gravity: wp.vec3  # body force per unit mass [m/s^2]
+    h0: float  # initial smoothing length [m]
+    h_factor: float  # h = h_factor (m/rho)^(1/d)
+    h_max: float  # cap on h (grid radius / 2)
+    variable_h: int  # 1: update h from mass and density
+
+
+@wp.struct
+class Walls:
+    """Ghost particles as seen by one layer: geometry plus that layer's ghost values."""
+
+    grid: wp.uint64
+    count: int
+    volume: float  # V_w = dx^d
+    position: wp.array(dtype=wp.vec3)
+    normal: wp.array(dtype=wp.vec3)
+    side: wp.array(dtype=wp.int32)
+    slip: wp.array(dtype=wp.int32)
+    velocity: wp.array(dtype=wp.vec3)  # prescribed wall velocity
+    pressure: wp.array(dtype=float)  # this layer's ghost pressure
+    ghost_velocity: wp.array(dtype=wp.vec3)  # mirrored velocity for viscous terms
+    density: wp.array(dtype=float)  # from the inverse equation of state
+
+
+@wp.func
+def tait_pressure(rho: float, wat: WaterParams) -> float:
+    """Tait equation of state (Monaghan 1994; Batchelor 1967):
+    p = B ((rho/rho0)^gamma - 1), B = rho0 c0^2 / gamma."""
+    return wat.b * (wp.pow(rho / wat.rho0, wat.gamma) - 1.0)
+
+
+@wp.func
+def tait_density(p: float, wat: WaterParams) -> float:
+    """Inverse Tait equation rho = rho0 (p/B + 1)^(1/gamma), floored to keep it real."""
+    return wat.rho0 * wp.pow(wp.max(p / wat.b + 1.0, 1.0e-6), 1.0 / wat.gamma)
+
+
+@wp.func
+def plate_crossed_normal(plates: Plates, xa: wp.vec3, xb: wp.vec3) -> wp.vec3:
+    """Normal of the first plate the segment xa -> xb crosses, or the zero vector."""
+    for k in range(plates.count):
+        n = plates.normal[k]
+        sa = wp.dot(xa - plates.p0[k], n)
+        sb = wp.dot(xb - plates.p0[k], n)
+        if sa * sb < 0.0:
+            c = xa + (sa / (sa - sb)) * (xb - xa) - plates.p0[k]
+            u = plates.u[k]
+            a = wp.dot(c, u) / wp.dot(u, u)
+            ok = a >= 0.0 and a <= 1.0
+            if plates.planar == 0:
+                v = plates.v[k]
+                bb = wp.dot(c, v) / wp.dot(v, v)
+                ok = ok and bb >= 0.0 and bb <= 1.0
+            if ok:
+                return n
+    return wp.vec3(0.0)
+
+
+@wp.kernel
+def water_kick_drift(
+    space: Space,
+    plates: Plates,
+    dt_arr: wp.array(dtype=wp.float32),
+    x: wp.array(dtype=wp.vec3),
+    v: wp.array(dtype=wp.vec3),
+    acc: wp.array(dtype=wp.vec3),
+    x_out: wp.array(dtype=wp.vec3),
+    v_out: wp.array(dtype=wp.vec3),
+):
+    """Half kick and drift of velocity Verlet:
+    v^(n+1/2) = v^n + dt/2 a^n,  x^(n+1) = x^n + dt v^(n+1/2).
+
+    A move that would cross a thin plate is cancelled and the velocity reflected
+    across the plate (a guard: the plate's ghost pressure normally prevents it).
+    """
+    i = wp.tid()
+    dt = float(dt_arr[0])
+    vh = v[i] + (0.5 * dt) * acc[i]
+    xn = x[i] + dt * vh
+    if plates.count > 0:
+        n = plate_crossed_normal(plates, x[i], xn)
+        if wp.length_sq(n) > 0.0:
+            xn = x[i]
+            vh = vh - (2.0 * wp.dot(vh, n)) * n
+    x_out[i] = wrap_periodic(space, xn)
+    v_out[i] = vh
+
+
+@wp.func
+def smoothing_length(space: Space, wat: WaterParams, rho: float) -> float:
+    """h = h_factor (m/rho)^(1/d), capped at h_max (paper section 2.3)."""
+    vol = wat.mass / rho
+    hd = wp.sqrt(vol)
+    if space.dim == 3:
+        hd = wp.pow(vol, 1.0 / 3.0)
+    return wp.min(wat.h_factor * hd, wat.h_max)
+
+
+@wp.kernel
+def water_continuity(
+    space: Space,
+    plates: Plates,
+    wat: WaterParams,
+    grid: wp.uint64,
+    walls: Walls,
+    x: wp.array(dtype=wp.vec3),
+    v: wp.array(dtype=wp.vec3),
+    rho: wp.array(dtype=float),
+    h: wp.array(dtype=float),
+    drho_out: wp.array(dtype=float),
+):
+    """Density rate by continuity (paper eq. 4) at x^(n+1) with v^(n+1/2):
+
+        drho_a/dt = sum_b m_b v_ab . grad_a W_ab + sum_w m_w (v_a - u_w) . grad_a W_aw
+
+    (m_w = rho0 V_w, u_w the prescribed wall velocity), plus the delta-SPH
+    diffusion of Molteni & Colagrossi (2009) over water pairs, with the
+    hydrostatic density difference removed (Fourtakas et al. 2019):
+
+        + delta h_ab c0 sum_b 2 [(rho_a - rho_b) - rho0 g.x_ab/c0^2] x_ab.grad_a W_ab/(r^2+eta^2) m_b/rho_b
+    """
+    tid = wp.tid()
+    i = wp.hash_grid_point_id(grid, tid)
+    xi = x[i]
+    vi = v[i]
+    rhoi = rho[i]
+    hi = h[i]
+    m = wat.mass
+    diff = wat.delta * wat.c0
+    hyd = wat.rho0 / (wat.c0 * wat.c0)
+    dr = float(0.0)
+    for img in range(space.image_count):
+        shift = image_shift(space, xi, img)
+        if not image_valid(shift):
+            continue
+        q = xi + shift
+        for j in wp.hash_grid_query(grid, q, space.radius):
+            d = q - x[j]
+            r2 = wp.dot(d, d)
+            hab = 0.5 * (hi + h[j])
+            if r2 >= 4.0 * hab * hab or r2 == 0.0:
+                continue
+            if plates.count > 0:
+                if plate_blocks(plates, q, x[j]):
+                    continue
+            f = cubic_f(wp.sqrt(r2), hab, space.norm, space.dim)
+            dr += m * wp.dot(vi - v[j], f * d)
+            if diff > 0.0:
+                rhoj = rho[j]
+                xgw = r2 * f / (r2 + 0.01 * hab * hab)
+                dr += diff * hab * 2.0 * ((rhoi - rhoj) - hyd * wp.dot(wat.gravity, d)) * xgw * m / rhoj
+        if walls.count > 0:
+            for w in wp.hash_grid_query(walls.grid, q, space.radius):
+                d = q - walls.position[w]
+                r2 = wp.dot(d, d)
+                hab = 0.5 * (hi + wat.h0)
+                if r2 >= 4.0 * hab * hab:
+                    continue
+                if not plate_side_sees(plates, walls.side[w], xi):
+                    continue
+                f = cubic_f(wp.sqrt(r2), hab, space.norm, space.dim)
+                dr += wat.rho0 * walls.volume * wp.dot(vi - walls.velocity[w], f * d)
+    drho_out[i] = dr
+
+
+@wp.kernel
+def water_density_update(
+    space: Space,
+    wat: WaterParams,
+    dt_arr: wp.array(dtype=wp.float32),
+    rho: wp.array(dtype=float),
+    drho: wp.array(dtype=float),
+    rho_out: wp.array(dtype=float),
+    p_out: wp.array(dtype=float),
+    h_out: wp.array(dtype=float),
+):
+    """rho^(n+1) = rho^n + dt drho/dt, p = EOS(rho^(n+1)) and, if variable, h from m/rho."""
+    i = wp.tid()
+    r = rho[i] + float(dt_arr[0]) * drho[i]
+    rho_out[i] = r
+    p_out[i] = tait_pressure(r, wat)
+    if wat.variable_h != 0:
+        h_out[i] = smoothing_length(space, wat, r)
+
+
+@wp.kernel
+def water_density_summation(
+    space: Space,
+    plates: Plates,
+    wat: WaterParams,
+    grid: wp.uint64,
+    walls: Walls,
+    x: wp.array(dtype=wp.vec3),
+    h: wp.array(dtype=float),
+    rho_out: wp.array(dtype=float),
+    p_out: wp.array(dtype=float),
+    h_out: wp.array(dtype=float),
+):
+    """Density by summation rho_a = sum_b m W_ab + sum_w rho0 V_w W_aw (walls count as
+    fluid at the reference density), then p = EOS(rho). For confined flows only:
+    at a free surface the sum is truncated."""
+    tid = wp.tid()
+    i = wp.hash_grid_point_id(grid, tid)
+    xi = x[i]
+    hi = h[i]
+    s = float(0.0)
+    for img in range(space.image_count):
+        shift = image_shift(space, xi, img)
+        if not image_valid(shift):
+            continue
+        q = xi + shift
+        for j in wp.hash_grid_query(grid, q, space.radius):
+            d = q - x[j]
+            r = wp.length(d)
+            hab = 0.5 * (hi + h[j])
+            if r < 2.0 * hab:
+                if plates.count > 0:
+                    if plate_blocks(plates, q, x[j]):
+                        continue
+                s += wat.mass * cubic_w(r, hab, space.norm, space.dim)
+        if walls.count > 0:
+            for w in wp.hash_grid_query(walls.grid, q, space.radius):
+                d = q - walls.position[w]
+                r = wp.length(d)
+                hab = 0.5 * (hi + wat.h0)
+                if r < 2.0 * hab:
+                    if plate_side_sees(plates, walls.side[w], xi):
+                        s += wat.rho0 * walls.volume * cubic_w(r, hab, space.norm, space.dim)
+    rho_out[i] = s
+    p_out[i] = tait_pressure(s, wat)
+    if wat.variable_h != 0:
+        h_out[i] = smoothing_length(space, wat, s)
+
+
+@wp.kernel
+def water_wall_ghosts(
+    space: Space,
+    plates: Plates,
+    wat: WaterParams,
+    grid: wp.uint64,
+    wall_position: wp.array(dtype=wp.vec3),
+    wall_normal: wp.array(dtype=wp.vec3),
+    wall_side: wp.array(dtype=wp.int32),
+    wall_slip: wp.array(dtype=wp.int32),
+    wall_velocity: wp.array(dtype=wp.vec3),
+    x: wp.array(dtype=wp.vec3),
+    v: wp.array(dtype=wp.vec3),
+    rho: wp.array(dtype=float),
+    p: wp.array(dtype=float),
+    h: wp.array(dtype=float),
+    ghost_p: wp.array(dtype=float),
+    ghost_v: wp.array(dtype=wp.vec3),
+    ghost_rho: wp.array(dtype=float),
+):
+    """Ghost values of each wall particle w from the fluid it serves
+    (Adami, Hu & Adams 2012, eqs. 22 and 27), like finite-difference ghost cells:
+
+        p_w = [sum_f p_f W_wf + (g - a_w) . sum_f rho_f x_wf W_wf] / sum_f W_wf
+        v~_w = sum_f v_f W_wf / sum_f W_wf
+        no-slip:   v_w = 2 u_w - v~_w
+        free-slip: v_w = v~_w + 2 ((u_w - v~_w) . n) n   (normal part mirrored only)
+        rho_w = rho0 (p_w/B + 1)^(1/gamma)
+
+    u_w is the prescribed wall velocity; walls do not accelerate (a_w = 0). Only
+    fluid on the ghost's own side of a plate contributes.
+    """
+    w = wp.tid()
+    xw = wall_position[w]
+    tag = wall_side[w]
+    sw = float(0.0)
+    sp = float(0.0)
+    sr = wp.vec3(0.0)
+    sv = wp.vec3(0.0)
+    for img in range(space.image_count):
+        shift = image_shift(space, xw, img)
+        if not image_valid(shift):
+            continue
+        q = xw + shift
+        for f in wp.hash_grid_query(grid, q, space.radius):
+            d = q - x[f]
+            r = wp.length(d)
+            hab = 0.5 * (wat.h0 + h[f])
+            if r < 2.0 * hab:
+                if not plate_side_sees(plates, tag, x[f]):
+                    continue
+                wgt = cubic_w(r, hab, space.norm, space.dim)
+                sw += wgt
+                sp += p[f] * wgt
+                sr += (rho[f] * wgt) * d
+                sv += v[f] * wgt
+    uw = wall_velocity[w]
+    pw = float(0.0)
+    vt = uw
+    if sw > 0.0:
+        pw = (sp + wp.dot(wat.gravity, sr)) / sw
+        vt = sv / sw
+    vg = 2.0 * uw - vt
+    if wall_slip[w] != 0:
+        n = wall_normal[w]
+        vg = vt + (2.0 * wp.dot(uw - vt, n)) * n
+    ghost_p[w] = pw
+    ghost_v[w] = vg
+    ghost_rho[w] = tait_density(pw, wat)
+
+
+@wp.kernel
+def water_momentum(
+    space: Space,
+    plates: Plates,
+    wat: WaterParams,
+    grid: wp.uint64,
+    walls: Walls,
+    x: wp.array(dtype=wp.vec3),
+    v: wp.array(dtype=wp.vec3),
+    rho: wp.array(dtype=float),
+    p: wp.array(dtype=float),
+    h: wp.array(dtype=float),
+    acc_out: wp.array(dtype=wp.vec3),
+):
+    """Momentum of water (paper eq. 5), one pass over water and wall neighbours:
+
+      dv_a/dt = - sum_b m_b (p_a/rho_a^2 + p_b/rho_b^2) grad_a W_ab
+                + sum_b m_b (mu_a + mu_b)/(rho_a rho_b) x_ab.grad_a W_ab/(r^2+eta^2) v_ab   (Morris et al. 1997)
+                - sum_b m_b Pi_ab grad_a W_ab                                               (Monaghan 1992)
+                + g,
+      Pi_ab = -alpha c0 mu_ab / rho_ab,  mu_ab = h_ab v_ab.x_ab/(r^2+eta^2) if v_ab.x_ab < 0.
+
+    Wall neighbours use the ghost pressure, density and mirrored velocity
+    (m_w = rho_w V_w). Pairs separated by a plate do not interact.
+    """
+    tid = wp.tid()
+    i = wp.hash_grid_point_id(grid, tid)
+    xi = x[i]
+    vi = v[i]
+    rhoi = rho[i]
+    hi = h[i]
+    pri = p[i] / (rhoi * rhoi)
+    m = wat.mass
+    a = wp.vec3(0.0)
+    for img in range(space.image_count):
+        shift = image_shift(space, xi, img)
+        if not image_valid(shift):
+            continue
+        q = xi + shift
+        for j in wp.hash_grid_query(grid, q, space.radius):
+            d = q - x[j]
+            r2 = wp.dot(d, d)
+            hab = 0.5 * (hi + h[j])
+            if r2 >= 4.0 * hab * hab or r2 == 0.0:
+                continue
+            if plates.count > 0:
+                if plate_blocks(plates, q, x[j]):
+                    continue
+            rhoj = rho[j]
+            f = cubic_f(wp.sqrt(r2), hab, space.norm, space.dim)
+            gw = f * d
+            vab = vi - v[j]
+            eta = 0.01 * hab * hab
+            xgw = r2 * f / (r2 + eta)  # x_ab . grad W / (r^2 + eta^2)
+            coef = -m * (pri + p[j] / (rhoj * rhoj))
+            coef_v = m * 2.0 * wat.mu / (rhoi * rhoj) * xgw
+            vr = wp.dot(vab, d)
+            if vr < 0.0 and wat.alpha > 0.0:
+                mu_ab = hab * vr / (r2 + eta)
+                coef += m * wat.alpha * wat.c0 * mu_ab / (0.5 * (rhoi + rhoj))
+            a += coef * gw + coef_v * vab
+        if walls.count > 0:
+            for w in wp.hash_grid_query(walls.grid, q, space.radius):
+                d = q - walls.position[w]
+                r2 = wp.dot(d, d)
+                hab = 0.5 * (hi + wat.h0)
+                if r2 >= 4.0 * hab * hab:
+                    continue
+                if not plate_side_sees(plates, walls.side[w], xi):
+                    continue
+                rhow = walls.density[w]
+                mw = rhow * walls.volume
+                f = cubic_f(wp.sqrt(r2), hab, space.norm, space.dim)
+                gw = f * d
+                eta = 0.01 * hab * hab
+                xgw = r2 * f / (r2 + eta)
+                vab = vi - walls.ghost_velocity[w]
+                coef = -mw * (pri + walls.pressure[w] / (rhow * rhow))
+                coef_v = mw * 2.0 * wat.mu / (rhoi * rhow) * xgw
+                vr = wp.dot(vab, d)
+                if vr < 0.0 and wat.alpha > 0.0:
+                    mu_ab = hab * vr / (r2 + eta)
+                    coef += mw * wat.alpha * wat.c0 * mu_ab / (0.5 * (rhoi + rhow))
+                a += coef * gw + coef_v * vab
+    acc_out[i] = a + wat.gravity
+
+
+@wp.kernel
+def water_kick(
+    dt_arr: wp.array(dtype=wp.float32),
+    v: wp.array(dtype=wp.vec3),
+    acc: wp.array(dtype=wp.vec3),
+    rho: wp.array(dtype=float),
+    stats_offset: int,
+    v_out: wp.array(dtype=wp.vec3),
+    stats: wp.array(dtype=float),
+):
+    """Second half kick v^(n+1) = v^(n+1/2) + dt/2 a^(n+1); records max |v|, max |a|
+    and a non-finite flag in stats[offset + 0..2] for the time step and the
+    instability guard."""
+    i = wp.tid()
+    vn = v[i] + (0.5 * float(dt_arr[0])) * acc[i]
+    v_out[i] = vn
+    sv = wp.length(vn)
+    sa = wp.length(acc[i])
+    if sv > stats[stats_offset]:
+        wp.atomic_max(stats, stats_offset, sv)
+    if sa > stats[stats_offset + 1]:
+        wp.atomic_max(stats, stats_offset + 1, sa)
+    if not (wp.isfinite(sv) and wp.isfinite(sa) and wp.isfinite(rho[i])):
+        stats[stats_offset + 2] = 1.0

@@ -1,0 +1,142 @@
+"""Model (what does not change in time) and State (what does).
+
+``ModelBuilder.finalize()`` makes a :class:`Model`; ``model.state()`` makes a
+:class:`State`; a solver advances ``state_in -> state_out``. A *layer* is one
+phase's particle set (water now; soil and air later) with its own arrays,
+material and neighbour grid; layers overlap in space and interact through
+cross-layer neighbour sums. Wall (ghost) particles are shared by all layers;
+each layer keeps its own ghost values (pressure, velocity, density) for them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import warp as wp
+
+from .kernels_space import Plates, Space
+
+PHASE_WALL, PHASE_WATER, PHASE_SOIL, PHASE_AIR = 0, 1, 2, 3
+
+
+@dataclass
+class LayerModel:
+    """Constants of one layer."""
+
+    name: str
+    phase: int
+    count: int  # particle_count
+    particle_mass: float  # m = rho0 dx^d [kg] (per metre of depth in 2-D)
+    smoothing_length: float  # h0 = h_factor dx [m]
+    material: object  # MaterialWater, ...
+    initial_position: np.ndarray  # (N, 3) host copy for model.state()
+    initial_velocity: np.ndarray  # (N, 3)
+    initial_density: np.ndarray  # (N,)
+
+
+@dataclass
+class WallModel:
+    """Ghost particles on the device, shared by all layers, and their static grid."""
+
+    count: int
+    volume: float  # V_w = dx^d [m^d]
+    position: wp.array  # (M,) vec3
+    normal: wp.array  # (M,) vec3, unit, into the fluid
+    side: wp.array  # (M,) int32: -1 or 2*plate + side
+    slip: wp.array  # (M,) int32: 0 no-slip, 1 free-slip
+    velocity: wp.array  # (M,) vec3 prescribed wall velocity
+    grid: wp.HashGrid | None
+
+
+@dataclass
+class Model:
+    """Everything constant during a run, on one device."""
+
+    device: str
+    dim: int
+    dx: float
+    h_factor: float
+    gravity: np.ndarray  # (3,)
+    domain_lo: np.ndarray  # (3,)
+    domain_hi: np.ndarray  # (3,)
+    periodic: tuple  # 3 bools
+    space: Space
+    plates: Plates
+    plate_count: int
+    walls: WallModel
+    layers: dict[str, LayerModel] = field(default_factory=dict)
+    grid_dims: tuple = (1, 1, 1)
+
+    @property
+    def particle_count(self) -> int:
+        return sum(layer.count for layer in self.layers.values())
+
+    def state(self) -> "State":
+        """A fresh State holding the initial particle data."""
+        layers = {}
+        for name, lm in self.layers.items():
+            layers[name] = LayerState.create(lm, self.walls.count, self.device)
+        return State(layers=layers, device=self.device)
+
+
+@dataclass
+class LayerState:
+    """Time-varying arrays of one layer. ``particle_id`` is the global id in build order."""
+
+    particle_position: wp.array
+    particle_velocity: wp.array
+    particle_density: wp.array
+    particle_pressure: wp.array
+    particle_acceleration: wp.array  # dv/dt at the current state
+    particle_density_rate: wp.array  # drho/dt at the current state
+    particle_h: wp.array  # smoothing length (constant unless variable_h)
+    particle_id: wp.array
+    wall_pressure: wp.array  # ghost pressure this layer sets on each wall particle
+    wall_velocity: wp.array  # ghost velocity (no-slip / free-slip mirror)
+    wall_density: wp.array  # ghost density from the inverse equation of state
+
+    @staticmethod
+    def create(lm: LayerModel, wall_count: int, device) -> "LayerState":
+        n = lm.count
+        return LayerState(
+            particle_position=wp.array(lm.initial_position, dtype=wp.vec3, device=device),
+            particle_velocity=wp.array(lm.initial_velocity, dtype=wp.vec3, device=device),
+            particle_density=wp.array(lm.initial_density, dtype=float, device=device),
+            particle_pressure=wp.zeros(n, dtype=float, device=device),
+            particle_acceleration=wp.zeros(n, dtype=wp.vec3, device=device),
+            particle_density_rate=wp.zeros(n, dtype=float, device=device),
+            particle_h=wp.full(n, lm.smoothing_length, dtype=float, device=device),
+            particle_id=wp.array(np.arange(n, dtype=np.int32), dtype=wp.int32, device=device),
+            wall_pressure=wp.zeros(wall_count, dtype=float, device=device),
+            wall_velocity=wp.zeros(wall_count, dtype=wp.vec3, device=device),
+            wall_density=wp.zeros(wall_count, dtype=float, device=device),
+        )
+
+    def arrays(self) -> dict[str, wp.array]:
+        """The per-particle arrays (those a reorder permutes)."""
+        return {k: v for k, v in self.__dict__.items() if k.startswith("particle_")}
+
+
+@dataclass
+class State:
+    """All time-varying data. ``time`` (float64) and ``dt`` (float32) live on the device
+    so that a step needs no host round-trip; read them with :meth:`time_host`."""
+
+    layers: dict[str, LayerState]
+    device: str
+    time: wp.array = None
+    dt: wp.array = None
+    step: int = 0
+
+    def __post_init__(self):
+        if self.time is None:
+            self.time = wp.zeros(1, dtype=wp.float64, device=self.device)
+        if self.dt is None:
+            self.dt = wp.zeros(1, dtype=wp.float32, device=self.device)
+
+    def time_host(self) -> float:
+        return float(self.time.numpy()[0])
+
+    def dt_host(self) -> float:
+        return float(self.dt.numpy()[0])
