@@ -51,10 +51,10 @@ def advance_time(
 
         cfl h/(c0 + |v|max),  viscous_number h^2/nu,  force_number sqrt(h/|a|max)
 
-    (limits[4k..4k+3] = cfl h, c0, viscous limit (0 = none), force_number^2 h), or
-    ``fixed_dt`` if > 0, clipped so that t does not pass t_stop (split in two
-    equal steps if the remainder is under two steps). Resets the max-statistics.
-    One thread.
+    (limits[4k..4k+3] = cfl h, c0, viscous limit (0 = none), force_number^2 h;
+    stats[3k], stats[3k+1] = max |v|, max |a| of the last kick), or ``fixed_dt``
+    if > 0, clipped so that t does not pass t_stop (split in two equal steps if
+    the remainder is under two steps). One thread.
     """
     t = time[0] + wp.float64(dt[0])
     step = float(1.0e30)
@@ -66,8 +66,6 @@ def advance_time(
             step = wp.min(step, limits[4 * k + 2])
         if amax > 0.0:
             step = wp.min(step, wp.sqrt(limits[4 * k + 3] / amax))
-        stats[3 * k] = 0.0
-        stats[3 * k + 1] = 0.0
     if fixed_dt > 0.0:
         step = fixed_dt
     remain = float(t_stop[0] - t)

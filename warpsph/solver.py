@@ -178,15 +178,22 @@ class Solver:
         limits = [x for lay in self.layers for x in lay.time_step_limits()]
         self.limits = wp.array(np.array(limits, np.float32), dtype=float, device=dev)
         self.t_stop = wp.array(np.array([np.inf]), dtype=wp.float64, device=dev)
-        self.summation = config.density == "summation"
+        self._zero_dt = wp.zeros(1, dtype=wp.float32, device=dev)
 
     @property
     def support(self) -> float:
         return SUPPORT * self.model.h_factor * self.model.dx
 
-    def set_stop_time(self, t: float):
-        """No step will go past time t (the last step before it is shortened)."""
+    def set_stop_time(self, state: State, t: float):
+        """No step will go past time t (the last steps before it are shortened).
+
+        Recomputes state.dt for the new stop time from the last step's statistics.
+        """
         self.t_stop.fill_(float(t))
+        wp.launch(kc.advance_time, dim=1, device=self.model.device,
+                  inputs=[len(self.layers), self.limits, self.stats, float(self.config.dt), self.t_stop, state.time,
+                          self._zero_dt],
+                  outputs=[state.time, state.dt])
 
     def _evaluate(self, so: State, dt: wp.array):
         """The passes at the new positions x^(n+1), velocities v^(n+1/2)."""
@@ -206,11 +213,10 @@ class Solver:
         p = EOS(rho) is set), then max |v|, |a| and the first dt. Allocates: call
         it before any graph capture.
         """
-        zero = wp.zeros(1, dtype=wp.float32, device=self.model.device)
-        self._evaluate(state, zero)
+        self._evaluate(state, self._zero_dt)
         self.stats.zero_()
         for lay in self.layers:  # max |v|, |a| (a kick with dt = 0)
-            lay.kick(state, self.stats, zero)
+            lay.kick(state, self.stats, self._zero_dt)
         self._advance_time(state, state)
 
     def _advance_time(self, si: State, so: State):
@@ -236,6 +242,7 @@ class Solver:
         for lay in self.layers:  # half kick, drift
             lay.kick_drift(state_in, state_out)
         self._evaluate(state_out, state_in.dt)
+        self.stats.zero_()
         for lay in self.layers:  # second half kick, max |v| and |a|
             lay.kick(state_out, self.stats, state_in.dt)
         self._advance_time(state_in, state_out)  # t += dt; next dt

@@ -1,0 +1,102 @@
+"""Command line: ``warpsph list | show NAME | run SCENE``.
+
+    warpsph list                      names and descriptions of the built-in scenes
+    warpsph show NAME                 a built-in scene as TOML (copy, edit, run)
+    warpsph run SCENE --out DIR       run a built-in scene or a TOML file
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from .params import ConfigError
+
+
+def _cmd_list(args) -> int:
+    from .scenes import builtin_names, builtin_scene
+
+    for name in builtin_names():
+        print(f"{name:16s} {builtin_scene(name).scene.description}")
+    return 0
+
+
+def _cmd_show(args) -> int:
+    from .scenes import builtin_text
+
+    sys.stdout.write(builtin_text(args.name))
+    return 0
+
+
+def _cmd_run(args) -> int:
+    from .scenes import resolve_scene
+
+    scene = resolve_scene(args.scene)
+    if args.t_end is not None:
+        if not args.t_end > 0:
+            raise ConfigError(f"--t-end = {args.t_end}: must be > 0 [s]")
+        scene.solver.t_end = args.t_end
+    if args.frames is not None:
+        if args.frames < 1:
+            raise ConfigError(f"--frames = {args.frames}: must be >= 1")
+        scene.output.frames = args.frames
+    if args.usd:
+        scene.output.usd = True
+    if args.h5 is not None:
+        scene.output.h5 = args.h5
+    import warp as wp
+
+    wp.config.log_level = wp.LOG_INFO if args.verbose else wp.LOG_WARNING
+    from .simulation import Simulation
+
+    sim = Simulation(scene, device=args.device)
+    summary = sim.run(out_dir=args.out, progress=not args.quiet)
+    print(summary.text())
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="warpsph", description="SPH for seepage failure of soil (NVIDIA Warp).")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    s = sub.add_parser("list", help="list the built-in scenes")
+    s.set_defaults(func=_cmd_list)
+    s = sub.add_parser("show", help="print a built-in scene as a TOML file you can copy and edit")
+    s.add_argument("name", help="built-in scene name (see `warpsph list`)")
+    s.set_defaults(func=_cmd_show)
+    s = sub.add_parser("run", help="run a scene and write its output",
+                       description="Run a built-in scene (by name) or a TOML scene file.")
+    s.add_argument("scene", help="built-in scene name or path to a .toml scene file")
+    s.add_argument("--out", default="out", help="output folder (default: ./out)")
+    s.add_argument("--device", default="cpu", help="cpu (default), cuda or cuda:N")
+    s.add_argument("--t-end", type=float, default=None, help="end time [s] (overrides solver.t_end)")
+    s.add_argument("--frames", type=int, default=None, help="output frames after the first (overrides output.frames)")
+    s.add_argument("--usd", action="store_true", help="also write a USD point-cloud animation (.usdc)")
+    s.add_argument("--h5", dest="h5", action="store_true", default=None, help="write HDF5 frames (default on)")
+    s.add_argument("--no-h5", dest="h5", action="store_false", help="do not write HDF5")
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.add_argument("--verbose", action="store_true", help="show Warp's messages (kernel compilation, devices)")
+    s.set_defaults(func=_cmd_run)
+    return p
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except ConfigError as exc:
+        print(f"warpsph: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("warpsph: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # noqa: BLE001
+        from .solver import InstabilityError
+
+        if isinstance(exc, InstabilityError):
+            print(f"warpsph: run stopped: {exc}", file=sys.stderr)
+            return 3
+        raise
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,295 @@
+"""Run a scene: build, step in batches between output frames, write, guard, summarise.
+
+:class:`Simulation` is the Python API behind ``warpsph run``::
+
+    import warpsph
+    sim = warpsph.Simulation(warpsph.builtin_scene("dam-break"), device="cpu")
+    summary = sim.run(out_dir="out", frames=10, t_end=0.1)
+
+Steps run in batches with one host synchronisation per batch (to read t and
+dt); on CUDA each step is a captured graph. Every frame is checked: non-finite
+values or particles outside the domain stop the run with an
+:class:`~warpsph.solver.InstabilityError` that names the layer, the particle, the
+time and the quantity, after the frames before it were written.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import warp as wp
+
+from . import __version__
+from .builder import builder_from_scene
+from .config import Scene, scene_to_toml
+from .io.frame import Frame, LayerInfo, OutputInfo
+from .model import PHASE_WALL
+from .params import ConfigError
+from .solver import InstabilityError, Solver
+from .smoothing import SUPPORT
+
+BATCH_MAX = 200
+"""Most steps launched between two host synchronisations."""
+
+
+@dataclass
+class RunSummary:
+    """What a run did and what it cost."""
+
+    scene: str
+    device: str
+    particles: dict[str, int]
+    wall_particles: int
+    steps: int
+    sim_time: float
+    wall_time: float
+    frames: int
+    outputs: list[str] = field(default_factory=list)
+
+    @property
+    def particle_steps_per_second(self) -> float:
+        n = sum(self.particles.values())
+        return n * self.steps / self.wall_time if self.wall_time > 0 else float("nan")
+
+    def text(self) -> str:
+        parts = ", ".join(f"{k} {v:,}" for k, v in self.particles.items())
+        lines = [
+            f"scene        {self.scene}",
+            f"device       {self.device}",
+            f"particles    {parts}; walls {self.wall_particles:,}",
+            f"steps        {self.steps:,} to t = {self.sim_time:.6g} s",
+            f"wall time    {self.wall_time:.2f} s ({self.particle_steps_per_second:.3g} particle-steps/s)",
+            f"frames       {self.frames}",
+        ]
+        lines += [f"output       {p}" for p in self.outputs]
+        return "\n".join(lines)
+
+
+def resolve_device(device: str | None) -> str:
+    """Check a device name ("cpu", "cuda", "cuda:0" ...) before any kernel runs."""
+    wp.init()
+    if device is None:
+        return "cpu"
+    names = [str(d) for d in wp.get_devices()]
+    if device == "cuda" and wp.is_cuda_available():
+        return str(wp.get_device("cuda"))
+    if device not in names:
+        raise ConfigError(f"device = {device!r}: not available here; available: {', '.join(names)}")
+    return device
+
+
+class Simulation:
+    """A scene made ready to run on one device.
+
+    Args:
+        scene: the validated scene.
+        device: "cpu" (default), "cuda" or "cuda:N".
+        graph: capture the step as a CUDA graph (default: on for CUDA devices).
+    """
+
+    def __init__(self, scene: Scene, device: str | None = None, graph: bool | None = None):
+        self.scene = scene
+        self.device = resolve_device(device)
+        self.model = builder_from_scene(scene).finalize(self.device)
+        self.solver = Solver(self.model, scene.solver)
+        self.state = self.model.state()
+        self.solver.initialize(self.state)
+        self._check_fixed_dt()
+        self.use_graph = wp.get_device(self.device).is_cuda if graph is None else graph
+        self._graph = None
+
+    def _check_fixed_dt(self):
+        cfg = self.scene.solver
+        if cfg.dt > 0.0:
+            saved = cfg.dt
+            self.solver.config.dt = 0.0
+            self.solver.set_stop_time(self.state, math.inf)
+            limit = self.state.dt_host()
+            self.solver.config.dt = saved
+            if saved > limit:
+                raise ConfigError(f"solver.dt = {saved:g} [s]: above the stability limit {limit:.3g} s "
+                                  f"(acoustic/viscous/force) for this scene; use <= {limit:.3g} or 0 (adaptive)")
+
+    # ---- stepping ---------------------------------------------------------------
+
+    def _one_step(self):
+        if self.use_graph:
+            if self._graph is None:
+                step = self.state.step
+                with wp.ScopedCapture(device=self.device) as cap:
+                    self.solver.step(self.state, self.state)
+                self._graph = cap.graph
+                self.state.step = step
+            wp.capture_launch(self._graph)
+            self.state.step += 1
+        else:
+            self.solver.step(self.state, self.state)
+
+    def advance_to(self, t_target: float, on_batch=None):
+        """Step until the state's time reaches t_target exactly (the last steps are shortened)."""
+        st = self.state
+        self.solver.set_stop_time(st, t_target)
+        every = self.scene.solver.reorder_every
+        max_steps = self.scene.solver.max_steps
+        while True:
+            t, dt = st.time_host(), st.dt_host()
+            if dt <= 0.0 or t_target - t <= 1e-6 * dt:
+                break
+            n = int(min(max(1, math.ceil((t_target - t) / dt)), BATCH_MAX))
+            for _ in range(n):
+                if every and st.step % every == 0:
+                    self.solver.reorder(st)
+                self._one_step()
+                if max_steps and st.step >= max_steps:
+                    break
+            self.solver.check(st)
+            if on_batch is not None:
+                on_batch(st.time_host())
+            if max_steps and st.step >= max_steps:
+                break
+
+    # ---- output -----------------------------------------------------------------
+
+    def frame(self) -> Frame:
+        """The current state as host arrays ordered by particle id."""
+        layers = {}
+        for name, ls in self.state.layers.items():
+            ids = ls.particle_id.numpy()
+            order = np.argsort(ids)
+            fields = {
+                "position": ls.particle_position.numpy()[order],
+                "velocity": ls.particle_velocity.numpy()[order],
+                "pressure": ls.particle_pressure.numpy()[order],
+                "density": ls.particle_density.numpy()[order],
+                "id": ids[order].astype(np.int32),
+            }
+            if self.scene.solver.variable_h:
+                fields["smoothing_length"] = ls.particle_h.numpy()[order]
+            layers[name] = fields
+        return Frame(step=self.state.step, time=self.state.time_host(), layers=layers)
+
+    def output_info(self) -> OutputInfo:
+        m = self.model
+        infos = []
+        for name, lm in m.layers.items():
+            mat = {k: v for k, v in vars(lm.material).items()}
+            infos.append(LayerInfo(name=name, phase=lm.phase, particle_count=lm.count,
+                                   particle_radius=0.5 * m.dx, particle_mass=lm.particle_mass,
+                                   smoothing_length=lm.smoothing_length, material=mat))
+        cfg = self.scene.solver
+        attrs = {f"solver.{k}": (str(v) if isinstance(v, list) else v) for k, v in vars(cfg).items()}
+        attrs.update({"warpsph.version": __version__, "device": self.device, "wall_phase": PHASE_WALL})
+        nf = max(self.scene.output.frames, 1)
+        return OutputInfo(dim=m.dim, layers=infos, wall_position=m.walls.position.numpy(),
+                          wall_normal=m.walls.normal.numpy(), wall_radius=0.5 * m.dx,
+                          scene_toml=scene_to_toml(self.scene), frames_per_second=nf / self.scene.solver.t_end,
+                          attributes=attrs)
+
+    def check_frame(self, frame: Frame):
+        """Stop on non-finite values or particles outside the domain (by one support radius)."""
+        margin = SUPPORT * self.model.h_factor * self.model.dx + 1e-6
+        lo = self.model.domain_lo - margin
+        hi = self.model.domain_hi + margin
+        d = self.model.dim
+        for name, f in frame.layers.items():
+            for qty in ("position", "velocity", "pressure", "density"):
+                a = f[qty].reshape(len(f[qty]), -1)
+                bad = ~np.isfinite(a).all(axis=1)
+                if bad.any():
+                    k = int(np.argmax(bad))
+                    raise InstabilityError(f"layer {name!r}: non-finite {qty} at particle {int(f['id'][k])} "
+                                           f"at t = {frame.time:.6g} s (step {frame.step})")
+            x = f["position"][:, :d]
+            out = ((x < lo[:d]) | (x > hi[:d])).any(axis=1)
+            if out.any():
+                k = int(np.argmax(out))
+                raise InstabilityError(f"layer {name!r}: particle {int(f['id'][k])} left the domain at "
+                                       f"x = {x[k].tolist()} at t = {frame.time:.6g} s (step {frame.step}); "
+                                       f"{int(out.sum())} particle(s) outside")
+
+    def run(self, out_dir: str | None = None, frames: int | None = None, t_end: float | None = None,
+            usd: bool | None = None, h5: bool | None = None, progress: bool = True) -> RunSummary:
+        """Run to t_end writing ``frames`` frames after the initial one; returns a summary."""
+        out = self.scene.output
+        frames = out.frames if frames is None else int(frames)
+        t_end = self.scene.solver.t_end if t_end is None else float(t_end)
+        if frames < 1:
+            raise ConfigError(f"frames = {frames}: must be >= 1")
+        if not t_end > 0.0:
+            raise ConfigError(f"t_end = {t_end}: must be > 0 [s]")
+        usd = out.usd if usd is None else usd
+        h5 = out.h5 if h5 is None else h5
+        recorders, paths = [], []
+        if (usd or h5) and out_dir is None:
+            raise ConfigError("out_dir: needed to write USD or HDF5 output")
+        if out_dir is not None and (usd or h5):
+            _check_out_dir(out_dir)
+            info = self.output_info()
+            info.frames_per_second = frames / t_end
+            stem = os.path.join(out_dir, self.scene.scene.name)
+            if h5:
+                from .io.hdf5 import RecorderHDF5
+
+                recorders.append(RecorderHDF5(stem + ".h5", info))
+                paths += [stem + ".h5", stem + ".xmf"]
+            if usd:
+                from .io.usd import RecorderUSD
+
+                recorders.append(RecorderUSD(stem + ".usdc", info))
+                paths.append(stem + ".usdc")
+        bar = None
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=t_end, unit="s", desc=self.scene.scene.name, bar_format=
+                       "{desc}: {percentage:3.0f}%|{bar}| t={n:.4g}/{total:.4g} s [{elapsed}<{remaining}]")
+        t0 = time.perf_counter()
+        steps0 = self.state.step
+        written = 0
+        try:
+            first = self.frame()
+            self.check_frame(first)
+            for r in recorders:
+                r.write(first)
+            for k in range(1, frames + 1):
+                target = t_end * k / frames
+                self.advance_to(target, on_batch=(lambda t: _bar_to(bar, t)) if bar else None)
+                fr = self.frame()
+                self.check_frame(fr)
+                for r in recorders:
+                    r.write(fr)
+                written = k
+                if self.scene.solver.max_steps and self.state.step >= self.scene.solver.max_steps:
+                    break
+        finally:
+            for r in recorders:
+                r.close()
+            if bar is not None:
+                bar.close()
+        wp.synchronize_device(self.device)
+        return RunSummary(scene=self.scene.scene.name, device=self.device,
+                          particles={n: lm.count for n, lm in self.model.layers.items()},
+                          wall_particles=self.model.walls.count, steps=self.state.step - steps0,
+                          sim_time=self.state.time_host(), wall_time=time.perf_counter() - t0, frames=written,
+                          outputs=paths)
+
+
+def _bar_to(bar, t):
+    bar.n = min(t, bar.total)
+    bar.refresh()
+
+
+def _check_out_dir(path: str):
+    """Fail at start, not after hours, if the output folder cannot be written."""
+    try:
+        os.makedirs(path, exist_ok=True)
+        probe = os.path.join(path, ".warpsph-write-test")
+        with open(probe, "wb") as fh:
+            fh.write(b"0" * 4096)
+        os.remove(probe)
+    except OSError as exc:
+        raise ConfigError(f"out_dir = {path!r}: cannot write there ({exc.strerror or exc})") from None
