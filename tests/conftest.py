@@ -1,0 +1,30 @@
+"""Shared pytest setup for the warpsph unit tests.
+
+- Warp's kernel cache goes to ``<repo>/.cache/warp`` (git-ignored) unless the
+  caller set ``WARP_CACHE_PATH``; it must be set before ``import warp``, so
+  compiled modules are reused across pytest runs (the first compile of a module
+  takes seconds on CPU, a cached load milliseconds).
+- Warp is initialised once, with only warnings logged.
+- ``device``: parametrize a test over "cpu" and, when CUDA is available,
+  "cuda:0", so that every kernel is checked on every device of the machine.
+"""
+
+import os
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+os.environ.setdefault("WARP_CACHE_PATH", str(REPO / ".cache" / "warp"))
+
+import pytest  # noqa: E402
+import warp as wp  # noqa: E402
+
+wp.config.log_level = wp.LOG_WARNING
+wp.init()
+
+DEVICES = ["cpu"] + (["cuda:0"] if wp.is_cuda_available() else [])
+
+
+@pytest.fixture(params=DEVICES)
+def device(request):
+    """A Warp device name: "cpu", and "cuda:0" where CUDA is available."""
+    return request.param

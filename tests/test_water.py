@@ -1,0 +1,188 @@
+"""Water validation cases (VALIDATION.md 1-4) at CI size, plus the thin plate and graph capture.
+
+Tolerances are tied to the discretisation; the sources named in each test. At
+h = 1.3 dx the cubic spline's lattice gradient moment sum_b V_b x_ab (x) grad W
+is 1.0105 I (a 1 % operator error, see test_smoothing), and the hydrostatic
+initial density differs from the lattice density rho0 = m/dx^d by up to
+rho0 g H/(rho0 c0^2) = (sqrt(gH)/c0)^2 = 1 % at c0 = 10 sqrt(gH); together they
+bound the expected WCSPH hydrostatic pressure error at ~2 %.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import warpsph
+from warpsph import analysis as A
+from warpsph.builder import ModelBuilder
+from warpsph.config import MaterialWater, SolverConfig
+from warpsph.simulation import Simulation
+from warpsph.solver import Solver
+
+G = 9.81
+
+
+def _scene(name, **solver):
+    sc = warpsph.builtin_scene(name)
+    for k, v in solver.items():
+        setattr(sc.solver, k, v)
+    return sc
+
+
+@pytest.mark.parametrize("n", [10, 20])
+def test_hydrostatic_tank(n, device):
+    """Case 1: p(y) = rho0 g (H - y) after settling; spurious speed; no wall crossing."""
+    H, W = 0.5, 0.5
+    sim = Simulation(_scene("hydrostatic", dx=H / n), device)
+    sim.advance_to(2.0)
+    f = sim.frame().layers["water"]
+    x, y = f["position"][:, 0], f["position"][:, 1]
+    err = A.relative_l2(f["pressure"], A.hydrostatic_pressure(y, H))
+    vmax = np.linalg.norm(f["velocity"], axis=1).max() / np.sqrt(G * H)
+    # ~2 % expected (module docstring) -> 3 %; measured 1.2 % at n = 10 and 20
+    assert err < 0.03, err
+    # spurious currents of WCSPH at Mach 0.1: measured 0.5-1 % of sqrt(gH)
+    assert vmax < 0.02, vmax
+    # no particle crosses a wall: all inside the box interior [0, W] x [0, inf)
+    assert x.min() > 0.0 and x.max() < W and y.min() > 0.0
+
+
+@pytest.mark.parametrize("n", [10, 20])
+def test_poiseuille_profile(n, device):
+    """Case 2: start-up Poiseuille (Morris et al. 1997) against the series solution.
+
+    Errors relative to u_max = F L^2/(8 nu). Measured (CPU): n = 10: L2 0.63 %,
+    1.1 %, 1.7 % at t = 0.0225, 0.1125, 1 s; n = 20: 0.17 %, 0.32 %, 0.49 %.
+    Tolerance: the measured value at n = 10 times (n/10)^-1.5 (the order seen over
+    n = 10, 20, 40 is 1.6-1.9) with a 1.5 safety factor for CPU/GPU rounding.
+    """
+    sim = Simulation(_scene("poiseuille", dx=1e-3 / n), device)
+    measured_n10 = {0.0225: 0.0063, 0.1125: 0.0113, 1.0: 0.0172}
+    for t, e10 in measured_n10.items():
+        sim.advance_to(t)
+        f = sim.frame().layers["water"]
+        l2, linf = A.poiseuille_errors(f["position"], f["velocity"], t)
+        bound = 1.5 * e10 * (n / 10) ** -1.5
+        assert l2 < bound, (t, l2, bound)
+        assert linf < 2.5 * bound, (t, linf)
+
+
+def test_poiseuille_convergence():
+    """Observed order of the steady-profile error over n = 10, 20 is > 1.5 (measured 1.8)."""
+    errs = []
+    for n in (10, 20):
+        sim = Simulation(_scene("poiseuille", dx=1e-3 / n), "cpu")
+        sim.advance_to(0.3)
+        f = sim.frame().layers["water"]
+        errs.append(A.poiseuille_errors(f["position"], f["velocity"], 0.3)[0])
+    order = np.log2(errs[0] / errs[1])
+    assert order > 1.5, (errs, order)
+
+
+def test_dam_break_front():
+    """Case 3: front Z = x/L against Koshizuka & Oka (1996) to T = 3.1, at dx = L/20.
+
+    Inviscid WCSPH leads this experiment (its gate takes time to lift): the lead
+    at T = 2.72 measured here is 19 % at L/20, 20 % at L/25 and 18 % at L/50
+    (resolution changes it by ~2 %), 9 % on average over the data points. The
+    test bounds the mean relative error over the data points by
+    12 % and the largest by 25 %, and requires the front never to lag the
+    experiment by more than 5 % (the simulated release is instantaneous).
+    Also checks mass (particle count) and that no energy is created.
+    """
+    L = 0.146
+    sc = _scene("dam-break", dx=L / 20)
+    sim = Simulation(sc, "cpu")
+    Tref, Zref = A.dam_break_reference()
+    scale = np.sqrt(2 * G / L)
+    Z = []
+    lm = sim.model.layers["water"]
+    f0 = sim.frame().layers["water"]
+    e0 = lm.particle_mass * G * f0["position"][:, 1].sum()
+    for T in Tref:
+        sim.advance_to(T / scale)
+        f = sim.frame().layers["water"]
+        Z.append(A.dam_break_front(f["position"], sc.solver.dx) / L)
+        # potential + kinetic energy never above the initial potential energy
+        e = lm.particle_mass * G * f["position"][:, 1].sum() + A.kinetic_energy(f["velocity"], lm.particle_mass)
+        assert e <= e0 * (1 + 1e-3)
+    rel = (np.array(Z) - Zref) / Zref
+    assert np.mean(np.abs(rel)) < 0.12, rel
+    assert np.abs(rel).max() < 0.25, rel
+    assert rel.min() > -0.05, rel
+    assert len(f["position"]) == lm.count
+
+
+def test_still_water_long_run():
+    """Case 4 (CI length): 1e4 steps of the n = 10 tank; bounded kinetic energy and pressure drift.
+
+    Bounds: kinetic energy below 1e-4 of the potential-energy scale m g H N
+    (a spurious speed of 1.4 % of sqrt(gH)), not growing (the last quarter's peak
+    below 2x the first quarter's), and the mean pressure within 2 % of
+    rho0 g H/2 (the same error budget as the hydrostatic test).
+    """
+    H = 0.5
+    sc = _scene("still-water", dx=H / 10, max_steps=10000)
+    sim = Simulation(sc, "cpu")
+    lm = sim.model.layers["water"]
+    scale = lm.particle_mass * G * H * lm.count
+    ke, pm = [], []
+    while sim.state.step < sc.solver.max_steps:
+        sim.advance_to(sim.state.time_host() + 0.25)
+        f = sim.frame().layers["water"]
+        ke.append(A.kinetic_energy(f["velocity"], lm.particle_mass) / scale)
+        pm.append(f["pressure"].mean())
+    ke = np.array(ke)
+    q = max(1, len(ke) // 4)
+    assert ke.max() < 1e-4, ke.max()
+    assert ke[-q:].max() < 2 * ke[:q].max() + 1e-7, (ke[:q], ke[-q:])
+    assert abs(np.mean(pm[-q:]) / (1000 * G * H / 2) - 1) < 0.02, pm[-q:]
+
+
+def test_thin_plate_holds_two_levels(device):
+    """A sheet pile one particle spacing thick splits a tank into 0.4 m and 0.2 m of water.
+
+    Reference: each side stays hydrostatic with its own depth (no pressure leaks
+    through the plate), every particle stays on its side (none crosses), and each
+    side's level stays within dx/2 of its start.
+    """
+    dx = 0.025
+    b = ModelBuilder(2, dx, [0, 0], [0.625, 0.6])
+    b.add_water(MaterialWater(sound_speed=20.0, artificial_viscosity=0.05, density_diffusion=0.1))
+    b.add_block("water", [0, 0], [0.3, 0.4])
+    b.add_block("water", [0.325, 0], [0.625, 0.2])
+    b.add_wall_box([0, 0], [0.625, 0.6], open_sides=["y+"])
+    b.add_wall_plate([0.3125, 0.0], [0.3125, 0.6], thickness=dx)
+    model = b.finalize(device)
+    solver = Solver(model, SolverConfig(dx=dx))
+    state = model.state()
+    solver.initialize(state)
+    x0 = state.layers["water"].particle_position.numpy()[:, 0].copy()
+    solver.set_stop_time(state, 1.0)
+    while state.time_host() < 1.0 - 1e-9:
+        for _ in range(100):
+            solver.step(state, state)
+    ls = state.layers["water"]
+    order = np.argsort(ls.particle_id.numpy())
+    x = ls.particle_position.numpy()[order]
+    p = ls.particle_pressure.numpy()[order]
+    left0 = x0 < 0.3125
+    assert np.all((x[:, 0] < 0.3) == left0), "a particle crossed the plate"
+    for side, depth in ((left0, 0.4), (~left0, 0.2)):
+        y = x[side, 1]
+        assert abs(y.max() + dx / 2 - depth) < dx / 2, (depth, y.max())
+        assert A.relative_l2(p[side], A.hydrostatic_pressure(y, depth)) < 0.03
+
+
+def test_graph_capture_matches_direct_steps():
+    """The captured step (CPU record/replay) gives bit-identical results to direct launches."""
+    sc = _scene("hydrostatic", dx=0.05)
+    a = Simulation(sc, "cpu", graph=False)
+    b = Simulation(sc, "cpu", graph=True)
+    a.advance_to(0.05)
+    b.advance_to(0.05)
+    assert a.state.step == b.state.step
+    fa, fb = a.frame().layers["water"], b.frame().layers["water"]
+    np.testing.assert_array_equal(fa["position"], fb["position"])
+    np.testing.assert_array_equal(fa["pressure"], fb["pressure"])

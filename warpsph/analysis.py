@@ -1,0 +1,77 @@
+"""Reference solutions and error measures for the validation cases (host side, NumPy).
+
+Used by the tests and by ``benchmarks/``; each function states its reference.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+G = 9.81
+
+
+def hydrostatic_pressure(y, depth: float, rho0: float = 1000.0, g: float = G):
+    """p(y) = rho0 g (H - y) (VALIDATION.md case 1)."""
+    return rho0 * g * (depth - np.asarray(y))
+
+
+def relative_l2(value, reference) -> float:
+    """||value - reference||_2 / ||reference||_2 over the particles."""
+    value, reference = np.asarray(value, float), np.asarray(reference, float)
+    return float(np.sqrt(np.mean((value - reference) ** 2) / np.mean(reference**2)))
+
+
+def poiseuille_velocity(y, t: float, width: float = 1e-3, force: float = 2e-4, nu: float = 1e-6,
+                        terms: int = 200):
+    """Start-up Poiseuille flow between plates at y = 0 and y = L (Morris et al. 1997, eq. 21):
+
+    u(y,t) = F/(2 nu) y (L - y)
+             - sum_{n>=0} 4 F L^2/(nu pi^3 (2n+1)^3) sin((2n+1) pi y/L) exp(-(2n+1)^2 pi^2 nu t/L^2)
+    """
+    y = np.asarray(y, float)
+    L = width
+    u = force / (2 * nu) * y * (L - y)
+    for n in range(terms):
+        k = 2 * n + 1
+        u -= 4 * force * L**2 / (nu * np.pi**3 * k**3) * np.sin(k * np.pi * y / L) * np.exp(
+            -(k**2) * np.pi**2 * nu * t / L**2)
+    return u
+
+
+def poiseuille_errors(position, velocity, t: float, width=1e-3, force=2e-4, nu=1e-6):
+    """(L2, Linf) errors of u_x against the series, relative to the steady peak F L^2/(8 nu).
+
+    L2 is the RMS over particles divided by u_max; Linf the largest deviation / u_max.
+    """
+    u_ref = poiseuille_velocity(position[:, 1], t, width, force, nu)
+    umax = force * width**2 / (8 * nu)
+    err = velocity[:, 0] - u_ref
+    return float(np.sqrt(np.mean(err**2)) / umax), float(np.abs(err).max() / umax)
+
+
+def dam_break_front(position, dx: float, min_neighbours: int = 2) -> float:
+    """Leading-edge x of the water: dx/2 beyond the largest x of a particle with at
+    least ``min_neighbours`` other particles within 1.5 dx (isolated spray is
+    ignored; dx/2 is the particle's own extent, so the initial front is exact)."""
+    from scipy.spatial import cKDTree
+
+    x = np.asarray(position)[:, :2]
+    counts = np.array([len(c) - 1 for c in cKDTree(x).query_ball_point(x, 1.5 * dx)])
+    return float(x[counts >= min_neighbours, 0].max() + 0.5 * dx)
+
+
+def dam_break_reference(path: str | None = None):
+    """Koshizuka & Oka (1996) front data (T, Z): T = t sqrt(2g/L), Z = x/L."""
+    if path is None:
+        from importlib import resources
+
+        path = resources.files("warpsph").joinpath("data/dam_break_front.csv")
+    with open(path) as fh:
+        rows = [line for line in fh if line.strip() and line.strip()[0].isdigit()]
+    data = np.loadtxt(rows, delimiter=",")
+    return data[:, 0], data[:, 1]
+
+
+def kinetic_energy(velocity, mass: float) -> float:
+    """E_k = sum 1/2 m |v|^2 [J] (per metre of depth in 2-D)."""
+    return float(0.5 * mass * np.sum(np.asarray(velocity, float) ** 2))
