@@ -1,0 +1,124 @@
+"""GPU throughput of the water step: 2-D dam break at 1M and 4M particles.
+
+Prints ms per step, ns per particle per pass for each kernel, particle-steps/s,
+and the floor estimate. Usage (on the GPU machine):
+
+    python benchmarks/throughput.py --device cuda:0 --sizes 1e6 4e6 [--json out.json]
+
+Method: build the scene, run warm-up steps (JIT, first launches, a reorder),
+capture one step as a CUDA graph and time ``--steps`` replays between
+``wp.synchronize_device`` calls (median of ``--repeat`` runs). Each pass is then
+timed on its own by launching it ``--steps`` times inside a capture.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import statistics
+import sys
+import time
+
+import numpy as np
+import warp as wp
+
+import warpsph
+from warpsph.simulation import Simulation
+
+
+def dam_break_scene(n_fluid: float):
+    """The built-in dam break rescaled so that the column holds ~n_fluid particles (2 (L/dx)^2)."""
+    sc = warpsph.builtin_scene("dam-break")
+    L = 0.146
+    per_side = math.sqrt(n_fluid / 2.0)
+    sc.solver.dx = L / round(per_side)
+    return sc
+
+
+def timed(device, fn, steps, repeat):
+    out = []
+    for _ in range(repeat):
+        wp.synchronize_device(device)
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            fn()
+        wp.synchronize_device(device)
+        out.append((time.perf_counter() - t0) / steps)
+    return statistics.median(out)
+
+
+def measure(n_fluid, device, steps, repeat):
+    sc = dam_break_scene(n_fluid)
+    t_build = time.perf_counter()
+    sim = Simulation(sc, device, graph=True)
+    t_build = time.perf_counter() - t_build
+    st = sim.state
+    sim.solver.set_stop_time(st, 1.0e9)
+    for _ in range(20):  # warm-up: compile, first launches, graph capture
+        sim._one_step()
+    sim.solver.reorder(st)
+    wp.synchronize_device(device)
+    n = sim.model.layers["water"].count
+    nw = sim.model.walls.count
+    step = timed(device, sim._one_step, steps, repeat)
+
+    lay = sim.solver.layers[0]
+    passes = {
+        "kick_drift": lambda: lay.kick_drift(st, st),
+        "grid_build": lambda: lay.build_grid(st),
+        "continuity+update": lambda: lay.density(st, st.dt),
+        "wall_ghosts": lambda: lay.wall_ghosts(st),
+        "momentum": lambda: lay.momentum(st),
+        "kick": lambda: lay.kick(st, sim.solver.stats, st.dt),
+    }
+    res = {"particles": n, "walls": nw, "dx": sc.solver.dx, "build_s": t_build, "step_ms": step * 1e3,
+           "particle_steps_per_s": n / step, "ns_per_particle_step": step / n * 1e9, "passes_ns_per_particle": {}}
+    zero = wp.zeros(1, dtype=wp.float32, device=device)
+    saved = st.dt
+    st.dt = zero  # passes timed at dt = 0 so the state does not drift while they repeat
+    for name, fn in passes.items():
+        with wp.ScopedCapture(device=device) as cap:
+            fn()
+        g = cap.graph
+        res["passes_ns_per_particle"][name] = timed(device, lambda: wp.capture_launch(g), steps, repeat) / n * 1e9
+    st.dt = saved
+    reorder = timed(device, lambda: sim.solver.reorder(st), max(steps // 10, 3), repeat)
+    res["reorder_ms"] = reorder * 1e3
+    return res
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--device", default="cuda:0")
+    ap.add_argument("--sizes", type=float, nargs="+", default=[1e6, 4e6])
+    ap.add_argument("--steps", type=int, default=50)
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--json", default=None)
+    args = ap.parse_args(argv)
+    wp.config.log_level = wp.LOG_WARNING
+    wp.init()
+    dev = wp.get_device(args.device)
+    name = dev.name if dev.is_cuda else "cpu"
+    rows = []
+    for size in args.sizes:
+        r = measure(size, args.device, args.steps, args.repeat)
+        r["device"] = name
+        rows.append(r)
+        print(json.dumps(r), file=sys.stderr, flush=True)
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(rows, fh, indent=1)
+    print(f"\nwater step, 2-D dam break, fp32, {name}")
+    print("| particles | walls | ms/step | ns/particle-step | particle-steps/s | momentum ns/p | continuity ns/p "
+          "| grid build ns/p | reorder ms |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        p = r["passes_ns_per_particle"]
+        print(f"| {r['particles']:,} | {r['walls']:,} | {r['step_ms']:.3f} | {r['ns_per_particle_step']:.3f} | "
+              f"{r['particle_steps_per_s']:.3g} | {p['momentum']:.3f} | {p['continuity+update']:.3f} | "
+              f"{p['grid_build']:.3f} | {r['reorder_ms']:.3f} |")
+
+
+if __name__ == "__main__":
+    main()
