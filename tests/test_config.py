@@ -95,8 +95,6 @@ def test_defaults_and_conversion():
     assert s.output.frames == 20 and s.output.h5 is True
 
 
-@pytest.mark.xfail(strict=True, reason="params._toml_value (warpsph/params.py:155) escapes only \\ and \"; "
-                   "a newline or other control character in a string is written raw, giving invalid TOML")
 @pytest.mark.parametrize("text", ["two\nlines", "bell\x07", "del\x7f"])
 def test_round_trip_control_characters(text):
     scene = builtin_scene("hydrostatic")
@@ -195,7 +193,7 @@ BAD = [
     ("wall-kind", _set(("wall", 0, "kind"), "circle"), ["wall[0].kind", "'circle'", "'box', 'polyline', 'plate'"]),
     ("plate-no-thickness", _plate_without_thickness, ["wall[1].thickness", "must be > 0"]),
     ("box-no-lo", _pop(("wall", 0, "lo")), ["wall[0].lo", "required for kind = 'box'"]),
-    ("short-periodic", _short_periodic, ["domain", "periodic axis x", "twice the support 2h = 0.065 m"]),
+    ("short-periodic", _short_periodic, ["domain", "periodic axis x", "at least twice the search radius, 0.13 m"]),
     ("no-water-table", _pop(("water",)), ["block[0].layer", "no [water] table"]),
     ("no-blocks", _set(("block",), []), ["block", "no particle blocks"]),
     # required keys
@@ -239,9 +237,6 @@ def test_polyline_only_in_2d():
         scene_from_dict(d)
 
 
-@pytest.mark.xfail(strict=True, reason="WallConfig.validate (warpsph/config.py:148) calls math.dist(p0, p1) "
-                   "before Scene.validate checks the vector lengths: p0 and p1 of different lengths raise a "
-                   "plain ValueError, not ConfigError")
 def test_plate_end_points_of_different_length():
     d = hydrostatic_dict()
     d["wall"].append({"kind": "plate", "p0": [0.2, 0.1], "p1": [0.2, 0.4, 0.0], "thickness": 0.01})
@@ -372,3 +367,17 @@ def test_public_api():
     """The names the CLI and users rely on are re-exported by the package."""
     assert warpsph.load_scene is load_scene and warpsph.ConfigError is ConfigError
     assert issubclass(ConfigError, ValueError)
+
+
+def test_huge_integer_is_a_config_error():
+    d = hydrostatic_dict()
+    d["solver"]["dx"] = 10**400
+    with pytest.raises(ConfigError, match=r"solver\.dx"):
+        scene_from_dict(d)
+
+
+def test_repeated_polyline_vertex():
+    d = hydrostatic_dict()
+    d["wall"].append({"kind": "polyline", "points": [[0.0, 0.1], [0.0, 0.1], [0.5, 0.05]]})
+    with pytest.raises(ConfigError, match=r"points\[1\].*repeats"):
+        scene_from_dict(d)

@@ -278,6 +278,7 @@ def check_row_item(file, slab, row, row_shape, dataset_name):
 
 @pytest.mark.parametrize("suffix", [".usda", ".usdc"])
 def test_usd_round_trip(tmp_path, suffix):
+    pytest.importorskip("pxr")  # usd-core is a core dependency; absent only on the GPU machine
     from pxr import Usd, UsdGeom
 
     info = make_info()
@@ -347,6 +348,7 @@ def test_usd_round_trip(tmp_path, suffix):
 
 
 def test_usd_saves_every_few_frames_and_skips_empty_walls(tmp_path):
+    pytest.importorskip("pxr")
     from pxr import Sdf, Usd
 
     info = make_info(wall_count=0)

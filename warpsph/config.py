@@ -142,7 +142,13 @@ class WallConfig:
             for i, p in enumerate(self.points):
                 for k, c in enumerate(p):
                     check_number(f"{path}.points[{i}][{k}]", c, {})
+        if self.kind == "polyline":
+            for i in range(1, len(self.points)):
+                if self.points[i] == self.points[i - 1]:
+                    raise ConfigError(f"{path}.points[{i}] = {self.points[i]}: repeats the previous vertex")
         if self.kind == "plate":
+            if len(self.p0) != len(self.p1):
+                raise ConfigError(f"{path}.p1 = {self.p1}: must have as many entries as p0 = {self.p0}")
             if self.thickness <= 0.0:
                 raise ConfigError(f"{path}.thickness = {self.thickness}: must be > 0 for a plate")
             if math.dist(self.p0, self.p1) == 0.0:
@@ -193,11 +199,12 @@ class Scene:
         if not self.block:
             raise ConfigError("block: the scene has no particle blocks")
         ext = min(b - a for a, b in zip(self.domain.lo, self.domain.hi))
-        support = 2.0 * self.solver.h_factor * self.solver.dx
+        radius = 2.0 * self.solver.h_factor * self.solver.dx * (1.05 if self.solver.variable_h else 1.0)
         for k in range(d):
-            if self.domain.periodic[k] and self.domain.hi[k] - self.domain.lo[k] < 2.0 * support:
-                raise ConfigError(f"domain: periodic axis {AXES[k]} is shorter than twice the support 2h = "
-                                  f"{support:g} m")
+            length = self.domain.hi[k] - self.domain.lo[k]
+            if self.domain.periodic[k] and length < 2.0 * radius:
+                raise ConfigError(f"domain: periodic axis {AXES[k]} has length {length:g} m; it must be at least "
+                                  f"twice the search radius, {2.0 * radius:g} m (or make dx smaller)")
         if ext < self.solver.dx:
             raise ConfigError(f"solver.dx = {self.solver.dx}: larger than the domain ({ext:g} m)")
 

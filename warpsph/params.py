@@ -57,8 +57,12 @@ def check_number(path: str, value, meta: dict):
     """Check a number against the bounds in ``meta``; raise ConfigError if outside."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         _fail(path, value, "must be a number", meta)
-    if not math.isfinite(value):
-        _fail(path, value, "must be finite", meta)
+    try:
+        finite = math.isfinite(value)
+    except OverflowError:
+        finite = False
+    if not finite:
+        _fail(path, value, "must be finite (and fit a float)", meta)
     ok = True
     if meta.get("gt") is not None and not value > meta["gt"]:
         ok = False
@@ -128,7 +132,7 @@ def from_dict(cls, data: dict, path: str):
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
     unknown = sorted(set(data) - set(fields))
     if unknown:
-        raise ConfigError(f"{path}: unknown key(s) {', '.join(unknown)}; allowed: {', '.join(fields)}")
+        raise ConfigError(f"{path or 'scene file'}: unknown key(s) {', '.join(unknown)}; allowed: {', '.join(fields)}")
     kwargs = {}
     for name, f in fields.items():
         sub = f"{path}.{name}" if path else name
@@ -152,7 +156,15 @@ def _toml_value(v) -> str:
         r = repr(v)
         return r if ("e" in r or "." in r or "inf" in r or "nan" in r) else r + ".0"
     if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        out = []
+        for ch in v:
+            if ch == "\\" or ch == '"':
+                out.append("\\" + ch)
+            elif ord(ch) < 0x20 or ord(ch) == 0x7F:
+                out.append(f"\\u{ord(ch):04x}")
+            else:
+                out.append(ch)
+        return '"' + "".join(out) + '"'
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     raise TypeError(f"cannot write {v!r} as TOML")
