@@ -21,7 +21,9 @@ import warp as wp  # noqa: E402
 wp.config.log_level = wp.LOG_WARNING
 wp.init()
 
-DEVICES = ["cpu"] + (["cuda:0"] if wp.is_cuda_available() else [])
+# WARPSPH_TEST_DEVICES="cuda:0" restricts the fixture (the GPU machine has no CPU compiler).
+_env = os.environ.get("WARPSPH_TEST_DEVICES")
+DEVICES = _env.split(",") if _env else ["cpu"] + (["cuda:0"] if wp.is_cuda_available() else [])
 
 
 @pytest.fixture(params=DEVICES)
