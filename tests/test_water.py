@@ -16,7 +16,9 @@ import pytest
 import warpsph
 from warpsph import analysis as A
 from warpsph.builder import ModelBuilder
+from warpsph.builder import tait_density_np
 from warpsph.config import MaterialWater, SolverConfig
+from warpsph.geometry import lattice
 from warpsph.simulation import Simulation
 from warpsph.solver import Solver
 
@@ -186,3 +188,43 @@ def test_graph_capture_matches_direct_steps():
     fa, fb = a.frame().layers["water"], b.frame().layers["water"]
     np.testing.assert_array_equal(fa["position"], fb["position"])
     np.testing.assert_array_equal(fa["pressure"], fb["pressure"])
+
+
+def test_polyline_tank_is_hydrostatic():
+    """A V-shaped tank whose walls are one polyline (two slopes meeting at a corner).
+
+    Reference: p = rho0 g (H - y) in the water (same error budget as the box
+    tank, 3 %; measured 0.7-1.0 %), no particle below the polyline, and the
+    level unchanged within dx/2. The 56-degree walls are off the lattice axes,
+    so this exercises the polyline ghost placement and its corner handling.
+    """
+    dx, H = 0.025, 0.4
+    b = ModelBuilder(2, dx, [0.0, 0.0], [0.8, 0.6])
+    b.add_water(MaterialWater(sound_speed=20.0, artificial_viscosity=0.05, density_diffusion=0.1))
+    # V: from (0, 0.6) down to (0.4, 0.0) up to (0.8, 0.6); fluid above (on the left of travel)
+    poly = [[0.0, 0.6], [0.4, 0.0], [0.8, 0.6]]
+    lat = lattice([0, 0], [0.8, H], dx, 2)
+    # the fluid fills every lattice site in front of the wall, the ghosts every one behind
+    # it (no holes: a gap of ~dx between them starts a violent transient, 390 % error)
+    above = lat[:, 1] > np.abs(lat[:, 0] - 0.4) * 1.5
+    b.add_particles("water", lat[above])
+    b.add_wall_polyline(poly, fluid_side="left")
+    model = b.finalize("cpu")
+    solver = Solver(model, SolverConfig(dx=dx))
+    state = model.state()
+    # hydrostatic start: rho from p = rho0 g (H - y)
+    x0 = state.layers["water"].particle_position.numpy()
+
+    state.layers["water"].particle_density.assign(
+        tait_density_np(A.hydrostatic_pressure(x0[:, 1], H), model.layers["water"].material).astype(np.float32))
+    solver.initialize(state)
+    solver.set_stop_time(state, 1.0)
+    while state.time_host() < 1.0 - 1e-9:
+        for _ in range(100):
+            solver.step(state, state)
+    ls = state.layers["water"]
+    x = ls.particle_position.numpy()
+    depth = x[:, 1] - np.abs(x[:, 0] - 0.4) * 1.5  # height above the V
+    assert depth.min() > 0.0, depth.min()
+    assert abs(x[:, 1].max() + dx / 2 - H) < dx / 2
+    assert A.relative_l2(ls.particle_pressure.numpy(), A.hydrostatic_pressure(x[:, 1], H)) < 0.03
