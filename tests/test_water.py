@@ -228,3 +228,56 @@ def test_polyline_tank_is_hydrostatic():
     assert depth.min() > 0.0, depth.min()
     assert abs(x[:, 1].max() + dx / 2 - H) < dx / 2
     assert A.relative_l2(ls.particle_pressure.numpy(), A.hydrostatic_pressure(x[:, 1], H)) < 0.03
+
+
+def _periodic_box(device, seed=0):
+    """A doubly periodic box of water with a random velocity field (no walls, no gravity)."""
+    dx = 0.05
+    b = ModelBuilder(2, dx, [0.0, 0.0], [1.0, 1.0], gravity=(0.0, 0.0), periodic=[True, True])
+    b.add_water(MaterialWater(sound_speed=10.0, viscosity=1e-3, artificial_viscosity=0.1, density_diffusion=0.1))
+    rng = np.random.default_rng(seed)
+    pts = lattice([0, 0], [1, 1], dx, 2)
+    b.add_particles("water", pts, rng.normal(0.0, 0.3, (len(pts), 2)))
+    model = b.finalize(device)
+    solver = Solver(model, SolverConfig(dx=dx, gravity=[0.0, 0.0]))
+    return model, solver
+
+
+def test_momentum_conserved_periodic_box(device):
+    """Pairwise antisymmetric forces: total momentum of a periodic box is constant.
+
+    Reference: sum_a m v_a at t = 0. Bound: float32 round-off of N terms of size
+    m |v|, ~ sqrt(N) 6e-8 per step, over 200 steps -> 1e-5 of N m v_rms.
+    """
+    model, solver = _periodic_box(device)
+    state = model.state()
+    solver.initialize(state)
+    m = model.layers["water"].particle_mass
+    v0 = state.layers["water"].particle_velocity.numpy().astype(np.float64)
+    p0 = m * v0.sum(axis=0)
+    solver.set_stop_time(state, 1.0e9)
+    for _ in range(200):
+        solver.step(state, state)
+    v = state.layers["water"].particle_velocity.numpy().astype(np.float64)
+    scale = m * len(v) * np.sqrt((v0**2).sum(axis=1).mean())
+    assert np.abs(m * v.sum(axis=0) - p0).max() < 1e-5 * scale
+    assert np.abs(v - v0).max() > 1e-3  # the flow did evolve (the test is not vacuous)
+
+
+def test_step_into_other_state_matches_in_place():
+    """step(state_in, state_out) with two states equals stepping one state in place."""
+    model, solver = _periodic_box("cpu")
+    a = model.state()
+    solver.initialize(a)
+    b_in, b_out = model.state(), model.state()
+    solver.initialize(b_in)
+    solver.set_stop_time(a, 1e9)
+    solver.set_stop_time(b_in, 1e9)
+    for _ in range(3):
+        solver.step(a, a)
+        solver.step(b_in, b_out)
+        b_in, b_out = b_out, b_in
+    la, lb = a.layers["water"], b_in.layers["water"]
+    np.testing.assert_array_equal(la.particle_position.numpy(), lb.particle_position.numpy())
+    np.testing.assert_array_equal(la.particle_velocity.numpy(), lb.particle_velocity.numpy())
+    assert a.time_host() == b_in.time_host() and a.step == b_in.step == 3

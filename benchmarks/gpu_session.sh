@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# One GPU session after warp's two parts are staged (see ../shared/docs/GPU.md):
+#   bash benchmarks/gpu_session.sh [tests|throughput|validation ...]
+# Writes logs and JSON under $OUT.
+set -uo pipefail
+export PYTHONPATH=$HOME/warp-site:/tmp/site:$PWD
+export PYTHONUNBUFFERED=1
+OUT=${OUT:-/tmp/out}
+mkdir -p "$OUT"
+if [ -d .whl ] && [ ! -d /tmp/site ]; then
+  python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --target /tmp/site .whl/*.whl
+fi
+nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader | tee "$OUT/gpu.txt"
+for what in "${@:-tests throughput validation}"; do
+  case $what in
+    tests)
+      WARPSPH_TEST_DEVICES=cuda:0 timeout 300 python3 -m pytest -q -k "cuda" -p no:cacheprovider tests 2>&1 \
+        | tee "$OUT/pytest_cuda.log" | tail -15 ;;
+    throughput)
+      timeout 300 python3 benchmarks/throughput.py --device cuda:0 --sizes 1e5 1e6 4e6 --json "$OUT/throughput.json" \
+        2>"$OUT/throughput.err" | tee "$OUT/throughput.md" ;;
+    validation)
+      timeout 400 python3 benchmarks/validation.py --device cuda:0 --large --out "$OUT" 2>"$OUT/validation.err" \
+        | tee "$OUT/validation.md" ;;
+  esac
+done
