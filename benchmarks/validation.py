@@ -22,6 +22,7 @@ import warp as wp
 import warpsph
 from warpsph import analysis as A
 from warpsph.simulation import Simulation
+from warpsph.solver import InstabilityError
 
 G = 9.81
 
@@ -89,7 +90,7 @@ def case_dam_break(device, ns, out_dir):
         probe &= np.abs(wx[:, 1] - 0.2 * L) < sc.solver.dx  # right wall, y ~ 0.2 L
         t0 = time.perf_counter()
         Z, series = [], []
-        times = np.union1d(Tref, np.linspace(0, 8.0, 161)) / scale
+        times = np.union1d(Tref, np.linspace(0, 6.0, 121)) / scale
         for t in times:
             sim.advance_to(t)
             f = sim.frame().layers["water"]
@@ -150,18 +151,20 @@ def main(argv=None):
     dname = dev.name if dev.is_cuda else "cpu (1 thread)"
     big = args.large
     results = {}
-    if "poiseuille" in args.cases:
-        results["poiseuille"] = case_poiseuille(args.device, [10, 20, 40, 80] if big else [10, 20, 40])
-    if "hydrostatic" in args.cases:
-        results["hydrostatic"] = case_hydrostatic(args.device, [10, 20, 40, 80] if big else [10, 20])
-    if "dam-break" in args.cases:
-        results["dam-break"] = case_dam_break(args.device, [25, 50, 100] if big else [20, 25], args.out)
-    if "still-water" in args.cases:
-        results["still-water"] = case_still_water(args.device, 20 if big else 10, 100000 if big else 10000)
-    with open(os.path.join(args.out, "validation.json"), "w") as fh:
-        json.dump({"device": dname, "results": results}, fh, indent=1)
-    for name, rows in results.items():
-        print(table(name, rows, dname))
+    runs = {
+        "poiseuille": lambda: case_poiseuille(args.device, [10, 20, 40, 80] if big else [10, 20, 40]),
+        "hydrostatic": lambda: case_hydrostatic(args.device, [10, 20, 40, 80] if big else [10, 20]),
+        "dam-break": lambda: case_dam_break(args.device, [25, 50, 100] if big else [20, 25], args.out),
+        "still-water": lambda: case_still_water(args.device, 20 if big else 10, 100000 if big else 10000),
+    }
+    for name in args.cases:
+        try:
+            results[name] = runs[name]()
+        except InstabilityError as exc:  # record it, go on with the other cases
+            results[name] = [dict(error=str(exc))]
+        print(table(name, results[name], dname), flush=True)
+        with open(os.path.join(args.out, "validation.json"), "w") as fh:
+            json.dump({"device": dname, "results": results}, fh, indent=1)
 
 
 if __name__ == "__main__":

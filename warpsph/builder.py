@@ -54,6 +54,7 @@ class ModelBuilder:
         self._layers: dict[str, dict] = {}
         self._walls: list[geometry.WallParticles] = []
         self._plates: list[geometry.Plate] = []
+        self._guards: list[geometry.Plate] = []  # wall faces no drift may cross
 
     def _vec(self, v) -> np.ndarray:
         out = np.zeros(3)
@@ -128,11 +129,13 @@ class ModelBuilder:
         pos, normal = geometry.box_wall(lo, hi, self.dx, self.dim, layers or self.default_wall_layers,
                                         tuple(open_sides), self.periodic)
         self._wall(pos, normal, slip, velocity)
+        self._guards += geometry.box_faces(lo, hi, self.dim, tuple(open_sides), self.periodic, margin=self.dx)
 
     def add_wall_polyline(self, points, fluid_side="left", slip="no-slip", velocity=None, layers=0):
         """2-D ghost wall behind a polyline, the fluid on ``fluid_side``."""
         pos, normal = geometry.polyline_wall(points, self.dx, layers or self.default_wall_layers, fluid_side)
         self._wall(pos, normal, slip, velocity)
+        self._guards += [geometry.Plate.from_segment(a, b, 0.0, 2) for a, b in zip(points[:-1], points[1:])]
 
     def add_wall_plate(self, p0, p1, thickness, slip="no-slip", velocity=None, layers=0):
         """A thin internal wall (sheet pile) along p0 -> p1; each side sees only its own ghosts."""
@@ -140,6 +143,7 @@ class ModelBuilder:
                                             self.domain_lo[2], self.domain_hi[2])
         k = len(self._plates)
         self._plates.append(plate)
+        self._guards.append(plate)
         for pos, normal, tag in plate.ghosts(self.dx, self.dim, layers or self.default_wall_layers, k):
             self._wall(pos, normal, slip, velocity, side=tag)
 
@@ -154,8 +158,8 @@ class ModelBuilder:
         if len(ordinary) and len(x):
             from scipy.spatial import cKDTree  # noqa: PLC0415  (build-time only)
 
-            d, _ = cKDTree(ordinary).query(x, k=1)
-            keep &= d > 0.49 * self.dx
+            d, _ = cKDTree(ordinary).query(x, k=1, distance_upper_bound=0.49 * self.dx)
+            keep &= ~np.isfinite(d)  # no ordinary ghost within 0.49 dx (inf = none found)
         return keep
 
     def finalize(self, device=None) -> Model:
@@ -189,12 +193,8 @@ class ModelBuilder:
         space.periodic = wp.vec3i(*[int(p) for p in self.periodic])
         space.image_count = 3 ** sum(self.periodic)
 
-        plates = Plates()
-        arr = lambda attr: wp.array(np.array([getattr(p, attr) for p in self._plates]).reshape(-1, 3),
-                                    dtype=wp.vec3, device=device)
-        plates.p0, plates.u, plates.v, plates.normal = arr("p0"), arr("u"), arr("v"), arr("normal")
-        plates.count = len(self._plates)
-        plates.planar = int(self.dim == 2)
+        plates = _plates_struct(self._plates, self.dim, device)
+        guards = _plates_struct(self._guards, self.dim, device)
 
         # Grid: cells of the search radius covering the domain plus wall layers, no aliasing
         margin = (self.default_wall_layers + 2) * self.dx + radius
@@ -214,8 +214,19 @@ class ModelBuilder:
                        velocity=vec(walls.velocity), grid=wall_grid)
         return Model(device=device, dim=self.dim, dx=self.dx, h_factor=self.h_factor, gravity=self.gravity,
                      domain_lo=self.domain_lo, domain_hi=self.domain_hi, periodic=self.periodic, space=space,
-                     plates=plates, plate_count=len(self._plates), walls=wm, layers=layers,
+                     plates=plates, plate_count=len(self._plates), guards=guards, walls=wm, layers=layers,
                      grid_dims=tuple(dims))
+
+
+def _plates_struct(plates: list, dim: int, device) -> Plates:
+    """Upload parallelograms (plates or wall faces) as a Plates struct."""
+    out = Plates()
+    arr = lambda attr: wp.array(np.array([getattr(p, attr) for p in plates]).reshape(-1, 3), dtype=wp.vec3,
+                                device=device)
+    out.p0, out.u, out.v, out.normal = arr("p0"), arr("u"), arr("v"), arr("normal")
+    out.count = len(plates)
+    out.planar = int(dim == 2)
+    return out
 
 
 def builder_from_scene(scene: Scene) -> ModelBuilder:

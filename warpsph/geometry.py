@@ -82,16 +82,59 @@ def box_wall(lo, hi, dx, dim, layers, open_sides=(), periodic=(False, False, Fal
             ext_lo[k] -= depth
         if f"{'xyz'[k]}+" not in open_sides:
             ext_hi[k] += depth
-    pts = lattice(ext_lo, ext_hi, dx, dim)
-    inside = np.ones(len(pts), bool)
+    # Only the shell: one slab per closed side (cheap at millions of particles), corners de-duplicated
+    slabs = []
     for k in range(dim):
-        inside &= (pts[:, k] > lo[k]) & (pts[:, k] < hi[k])
-    pts = pts[~inside]
+        for end in ("-", "+"):
+            if periodic[k] or f"{'xyz'[k]}{end}" in open_sides:
+                continue
+            s_lo, s_hi = ext_lo.copy(), ext_hi.copy()
+            if end == "-":
+                s_hi[k] = lo[k]
+            else:
+                s_lo[k] = hi[k]
+            slabs.append(lattice(s_lo, s_hi, dx, dim))
+    if not slabs:
+        return np.zeros((0, 3)), np.zeros((0, 3))
+    pts = np.concatenate(slabs)
+    keys = np.round(pts / dx - 0.5).astype(np.int64)
+    _, first = np.unique(keys, axis=0, return_index=True)
+    pts = pts[np.sort(first)]
     nearest = pts.copy()
     for k in range(dim):
         nearest[:, k] = np.clip(pts[:, k], lo[k], hi[k])
     normal = _normalise(nearest - pts)
     return pts, normal
+
+
+def box_faces(lo, hi, dim, open_sides=(), periodic=(False, False, False), margin=0.0) -> list:
+    """The closed faces of the box [lo, hi] as Plates (parallelograms), extended by
+    ``margin`` beyond their edges so that corners are closed. Used as drift guards."""
+    lo = np.append(np.asarray(lo, float), [0.0] * (3 - len(lo)))
+    hi = np.append(np.asarray(hi, float), [0.0] * (3 - len(hi)))
+    faces = []
+    for k in range(dim):
+        if periodic[k]:
+            continue
+        others = [a for a in range(dim) if a != k]
+        for end, sign in ((lo[k], "-"), (hi[k], "+")):
+            if f"{'xyz'[k]}{sign}" in open_sides:
+                continue
+            p0 = np.zeros(3)
+            p0[k] = end
+            u = np.zeros(3)
+            v = np.array([0.0, 0.0, 1.0])
+            a = others[0]
+            p0[a] = lo[a] - margin
+            u[a] = hi[a] - lo[a] + 2 * margin
+            if dim == 3:
+                b = others[1]
+                p0[b] = lo[b] - margin
+                v = np.zeros(3)
+                v[b] = hi[b] - lo[b] + 2 * margin
+            n = np.cross(u, v)
+            faces.append(Plate(p0, u, v, n / np.linalg.norm(n), 0.0))
+    return faces
 
 
 def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray):

@@ -89,7 +89,7 @@ def plate_crossed_normal(plates: Plates, xa: wp.vec3, xb: wp.vec3) -> wp.vec3:
 @wp.kernel
 def water_kick_drift(
     space: Space,
-    plates: Plates,
+    guards: Plates,
     dt_arr: wp.array(dtype=wp.float32),
     x: wp.array(dtype=wp.vec3),
     v: wp.array(dtype=wp.vec3),
@@ -100,15 +100,17 @@ def water_kick_drift(
     """Half kick and drift of velocity Verlet:
     v^(n+1/2) = v^n + dt/2 a^n,  x^(n+1) = x^n + dt v^(n+1/2).
 
-    A move that would cross a thin plate is cancelled and the velocity reflected
-    across the plate (a guard: the plate's ghost pressure normally prevents it).
+    A move that would cross a wall face (a box side, a polyline segment or a
+    plate's mid-surface) is cancelled and the velocity reflected across it: a
+    guard, since the ghost pressure normally keeps particles off the walls, but
+    a fast impact into a corner can push one through.
     """
     i = wp.tid()
     dt = float(dt_arr[0])
     vh = v[i] + (0.5 * dt) * acc[i]
     xn = x[i] + dt * vh
-    if plates.count > 0:
-        n = plate_crossed_normal(plates, x[i], xn)
+    if guards.count > 0:
+        n = plate_crossed_normal(guards, x[i], xn)
         if wp.length_sq(n) > 0.0:
             xn = x[i]
             vh = vh - (2.0 * wp.dot(vh, n)) * n
@@ -422,7 +424,9 @@ def water_momentum(
 
 @wp.kernel
 def water_kick(
+    space: Space,
     dt_arr: wp.array(dtype=wp.float32),
+    x: wp.array(dtype=wp.vec3),
     v: wp.array(dtype=wp.vec3),
     acc: wp.array(dtype=wp.vec3),
     rho: wp.array(dtype=float),
@@ -430,9 +434,10 @@ def water_kick(
     v_out: wp.array(dtype=wp.vec3),
     stats: wp.array(dtype=float),
 ):
-    """Second half kick v^(n+1) = v^(n+1/2) + dt/2 a^(n+1); records max |v|, max |a|
-    and a non-finite flag in stats[offset + 0..2] for the time step and the
-    instability guard."""
+    """Second half kick v^(n+1) = v^(n+1/2) + dt/2 a^(n+1); records max |v| and
+    max |a| in stats[offset], stats[offset + 1] for the time step, and a guard
+    flag in stats[offset + 2]: 1 for a non-finite value, 2 for a particle more
+    than one search radius outside the domain (the larger wins)."""
     i = wp.tid()
     vn = v[i] + (0.5 * float(dt_arr[0])) * acc[i]
     v_out[i] = vn
@@ -443,4 +448,8 @@ def water_kick(
     if sa > stats[stats_offset + 1]:
         wp.atomic_max(stats, stats_offset + 1, sa)
     if not (wp.isfinite(sv) and wp.isfinite(sa) and wp.isfinite(rho[i])):
-        stats[stats_offset + 2] = 1.0
+        wp.atomic_max(stats, stats_offset + 2, 1.0)
+    xi = x[i]
+    for k in range(space.dim):
+        if xi[k] < space.lo[k] - space.radius or xi[k] > space.lo[k] + space.length[k] + space.radius:
+            wp.atomic_max(stats, stats_offset + 2, 2.0)

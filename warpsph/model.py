@@ -62,8 +62,9 @@ class Model:
     domain_hi: np.ndarray  # (3,)
     periodic: tuple  # 3 bools
     space: Space
-    plates: Plates
+    plates: Plates  # thin plates: pair blocking and one-sided ghosts
     plate_count: int
+    guards: Plates  # every wall face (box sides, polyline segments, plate mid-surfaces): no drift crosses one
     walls: WallModel
     layers: dict[str, LayerModel] = field(default_factory=dict)
     grid_dims: tuple = (1, 1, 1)

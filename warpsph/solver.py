@@ -91,7 +91,7 @@ class WaterLayerSolver:
         a, b = si.layers[self.name], so.layers[self.name]
         m = self.model
         wp.launch(kw.water_kick_drift, dim=self.layer.count, device=m.device,
-                  inputs=[m.space, m.plates, si.dt, a.particle_position, a.particle_velocity,
+                  inputs=[m.space, m.guards, si.dt, a.particle_position, a.particle_velocity,
                           a.particle_acceleration],
                   outputs=[b.particle_position, b.particle_velocity])
 
@@ -139,8 +139,8 @@ class WaterLayerSolver:
     def kick(self, so: State, stats: wp.array, dt: wp.array):
         b = so.layers[self.name]
         wp.launch(kw.water_kick, dim=self.layer.count, device=self.model.device,
-                  inputs=[dt, b.particle_velocity, b.particle_acceleration, b.particle_density,
-                          self.stats_offset],
+                  inputs=[self.model.space, dt, b.particle_position, b.particle_velocity, b.particle_acceleration,
+                          b.particle_density, self.stats_offset],
                   outputs=[b.particle_velocity, stats])
 
     def reorder(self, state: State):
@@ -254,7 +254,8 @@ class Solver:
             lay.reorder(state)
 
     def check(self, state: State):
-        """Raise InstabilityError if a layer produced non-finite values (reads stats: syncs)."""
+        """Raise InstabilityError if the last step left non-finite values or a particle
+        outside the domain (reads the statistics: one host synchronisation)."""
         s = self.stats.numpy()
         for lay in self.layers:
             if s[lay.stats_offset + 2] != 0.0:
@@ -277,4 +278,13 @@ def raise_instability(model: Model, state: State, layer: str):
             pid = int(ls.particle_id.numpy()[k])
             raise InstabilityError(f"layer {layer!r}: non-finite {qty} at particle {pid} at t = {t:.6g} s "
                                    f"(step {state.step}); {int(bad.sum())} particle(s) affected")
+    x = ls.particle_position.numpy()[:, : model.dim]
+    r = model.space.radius
+    out = ((x < model.domain_lo[: model.dim] - r) | (x > model.domain_hi[: model.dim] + r)).any(axis=1)
+    if out.any():
+        k = int(np.argmax(out))
+        pid = int(ls.particle_id.numpy()[k])
+        raise InstabilityError(f"layer {layer!r}: particle {pid} left the domain at x = {x[k].tolist()} at "
+                               f"t = {t:.6g} s (step {state.step}); {int(out.sum())} particle(s) outside "
+                               f"[{model.domain_lo[:model.dim].tolist()}, {model.domain_hi[:model.dim].tolist()}]")
     raise InstabilityError(f"layer {layer!r}: non-finite values at t = {t:.6g} s (step {state.step})")
