@@ -129,7 +129,9 @@ def case_still_water(device, n, steps):
 
 
 def table(name, rows, device):
-    keys = [k for k in rows[0] if not isinstance(rows[0][k], list)]
+    keys = []
+    for r in rows:
+        keys += [k for k in r if k not in keys and not isinstance(r[k], list)]
     out = [f"\n### {name} ({device})", "| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
     for r in rows:
         out.append("| " + " | ".join(f"{r.get(k, ''):.4g}" if isinstance(r.get(k), float) else str(r.get(k, ""))

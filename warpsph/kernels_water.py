@@ -287,7 +287,7 @@ def water_wall_ghosts(
     """Ghost values of each wall particle w from the fluid it serves
     (Adami, Hu & Adams 2012, eqs. 22 and 27), like finite-difference ghost cells:
 
-        p_w = [sum_f p_f W_wf + (g - a_w) . sum_f rho_f x_wf W_wf] / sum_f W_wf
+        p_w = max([sum_f p_f W_wf + (g - a_w) . sum_f rho_f x_wf W_wf] / sum_f W_wf, 0)
         v~_w = sum_f v_f W_wf / sum_f W_wf
         no-slip:   v_w = 2 u_w - v~_w
         free-slip: v_w = v~_w + 2 ((u_w - v~_w) . n) n   (normal part mirrored only)
@@ -324,7 +324,7 @@ def water_wall_ghosts(
     pw = float(0.0)
     vt = uw
     if sw > 0.0:
-        pw = (sp + wp.dot(wat.gravity, sr)) / sw
+        pw = wp.max((sp + wp.dot(wat.gravity, sr)) / sw, 0.0)
         vt = sv / sw
     vg = 2.0 * uw - vt
     if wall_slip[w] != 0:
