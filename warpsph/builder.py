@@ -208,14 +208,43 @@ class ModelBuilder:
         if len(walls):
             wall_grid = wp.HashGrid(*dims, device=device)
             wall_grid.build(wall_pos, radius)
+        mask_origin = self.domain_lo - margin
+        if self.dim == 2:
+            mask_origin[2] = -0.5 * radius  # z = 0 falls in the single layer of cells
+        origin, ndims, mask = _near_wall_mask(walls.position, mask_origin, extent, radius, self.dim)
         wm = WallModel(count=len(walls), volume=self.dx**self.dim, position=wall_pos, normal=vec(walls.normal),
                        side=wp.array(walls.side, dtype=wp.int32, device=device),
                        slip=wp.array(walls.slip, dtype=wp.int32, device=device),
-                       velocity=vec(walls.velocity), grid=wall_grid)
+                       velocity=vec(walls.velocity), grid=wall_grid,
+                       near=wp.array(mask, dtype=wp.uint8, device=device), near_origin=tuple(origin),
+                       near_dims=tuple(ndims), near_cell=radius)
         return Model(device=device, dim=self.dim, dx=self.dx, h_factor=self.h_factor, gravity=self.gravity,
                      domain_lo=self.domain_lo, domain_hi=self.domain_hi, periodic=self.periodic, space=space,
                      plates=plates, plate_count=len(self._plates), guards=guards, walls=wm, layers=layers,
                      grid_dims=tuple(dims))
+
+
+def _near_wall_mask(wall_pos: np.ndarray, origin: np.ndarray, extent: np.ndarray, cell: float, dim: int):
+    """Coarse cells (width = search radius) that hold a wall particle or touch one that does.
+
+    A query point in an unmarked cell has no wall particle within one radius
+    (any such particle lies in the point's cell or a neighbouring one).
+    Returns (origin, dims, flat uint8 mask in x-fastest order).
+    """
+    dims = np.maximum(1, np.ceil(extent / cell).astype(int) + 1)
+    if dim == 2:
+        dims[2] = 1
+    mask = np.zeros(dims[::-1], np.uint8)  # (z, y, x)
+    if len(wall_pos):
+        idx = np.floor((wall_pos - origin) / cell).astype(int)
+        idx = idx[np.all((idx >= 0) & (idx < dims), axis=1)]
+        mask[idx[:, 2], idx[:, 1], idx[:, 0]] = 1
+        from scipy.ndimage import binary_dilation  # noqa: PLC0415  (build-time only)
+
+        struct = np.ones((1 if dim == 2 else 3, 3, 3), bool)
+        mask = binary_dilation(mask, structure=struct).astype(np.uint8)
+        # walls outside the mask's box are caught by walls_near's "outside: True"
+    return origin, dims, mask.ravel()
 
 
 def _plates_struct(plates: list, dim: int, device) -> Plates:

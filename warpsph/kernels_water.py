@@ -50,6 +50,29 @@ class Walls:
     pressure: wp.array(dtype=float)  # this layer's ghost pressure
     ghost_velocity: wp.array(dtype=wp.vec3)  # mirrored velocity for viscous terms
     density: wp.array(dtype=float)  # from the inverse equation of state
+    near: wp.array(dtype=wp.uint8)  # 1 for coarse cells within one search radius of a wall particle
+    near_origin: wp.vec3  # lower corner of the coarse cell grid [m]
+    near_dims: wp.vec3i  # coarse cells per axis
+    near_cell: float  # coarse cell width = search radius [m]
+
+
+@wp.func
+def walls_near(walls: Walls, q: wp.vec3) -> bool:
+    """Whether any wall particle may lie within one search radius of q.
+
+    A static mask over coarse cells (built with the walls) lets particles far
+    from every wall skip the wall-grid query; outside the mask's box: True.
+    """
+    if walls.count == 0:
+        return False
+    c = (q - walls.near_origin) / walls.near_cell
+    ix = int(wp.floor(c[0]))
+    iy = int(wp.floor(c[1]))
+    iz = int(wp.floor(c[2]))
+    d = walls.near_dims
+    if ix < 0 or iy < 0 or iz < 0 or ix >= d[0] or iy >= d[1] or iz >= d[2]:
+        return True
+    return walls.near[(iz * d[1] + iy) * d[0] + ix] != wp.uint8(0)
 
 
 @wp.func
@@ -181,7 +204,7 @@ def water_continuity(
                 rhoj = rho[j]
                 xgw = r2 * f / (r2 + 0.01 * hab * hab)
                 dr += diff * hab * 2.0 * ((rhoi - rhoj) - hyd * wp.dot(wat.gravity, d)) * xgw * m / rhoj
-        if walls.count > 0:
+        if walls_near(walls, q):
             for w in wp.hash_grid_query(walls.grid, q, space.radius):
                 d = q - walls.position[w]
                 r2 = wp.dot(d, d)
@@ -250,7 +273,7 @@ def water_density_summation(
                     if plate_blocks(plates, q, x[j]):
                         continue
                 s += wat.mass * cubic_w(r, hab, space.norm, space.dim)
-        if walls.count > 0:
+        if walls_near(walls, q):
             for w in wp.hash_grid_query(walls.grid, q, space.radius):
                 d = q - walls.position[w]
                 r = wp.length(d)
@@ -396,7 +419,7 @@ def water_momentum(
                 mu_ab = hab * vr / (r2 + eta)
                 coef += m * wat.alpha * wat.c0 * mu_ab / (0.5 * (rhoi + rhoj))
             a += coef * gw + coef_v * vab
-        if walls.count > 0:
+        if walls_near(walls, q):
             for w in wp.hash_grid_query(walls.grid, q, space.radius):
                 d = q - walls.position[w]
                 r2 = wp.dot(d, d)

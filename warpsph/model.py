@@ -47,6 +47,10 @@ class WallModel:
     slip: wp.array  # (M,) int32: 0 no-slip, 1 free-slip
     velocity: wp.array  # (M,) vec3 prescribed wall velocity
     grid: wp.HashGrid | None
+    near: wp.array = None  # (nx*ny*nz,) uint8 coarse-cell mask "a wall particle within one radius"
+    near_origin: tuple = (0.0, 0.0, 0.0)
+    near_dims: tuple = (1, 1, 1)
+    near_cell: float = 1.0
 
 
 @dataclass

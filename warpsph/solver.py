@@ -83,6 +83,10 @@ class WaterLayerSolver:
         w.volume = wm.volume
         w.position, w.normal, w.side, w.slip, w.velocity = wm.position, wm.normal, wm.side, wm.slip, wm.velocity
         w.pressure, w.ghost_velocity, w.density = ls.wall_pressure, ls.wall_velocity, ls.wall_density
+        w.near = wm.near
+        w.near_origin = wp.vec3(*wm.near_origin)
+        w.near_dims = wp.vec3i(*wm.near_dims)
+        w.near_cell = wm.near_cell
         return w
 
     # ---- passes ---------------------------------------------------------------
