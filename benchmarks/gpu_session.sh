@@ -17,10 +17,10 @@ for what in "${@:-tests throughput validation}"; do
       WARPSPH_TEST_DEVICES=cuda:0 timeout 300 python3 -m pytest -q -k "cuda" -p no:cacheprovider tests 2>&1 \
         | tee "$OUT/pytest_cuda.log" | tail -15 ;;
     throughput)
-      timeout 300 python3 benchmarks/throughput.py --device cuda:0 --sizes 1e5 1e6 4e6 --json "$OUT/throughput.json" \
+      timeout ${THR_TIMEOUT:-300} python3 benchmarks/throughput.py --device cuda:0 --sizes ${THR_SIZES:-1e5 1e6 4e6} --json "$OUT/throughput.json" \
         2>"$OUT/throughput.err" | tee "$OUT/throughput.md" ;;
     validation)
-      timeout 400 python3 benchmarks/validation.py --device cuda:0 --large --out "$OUT" 2>"$OUT/validation.err" \
+      timeout ${VAL_TIMEOUT:-400} python3 benchmarks/validation.py --device cuda:0 --large --out "$OUT" --cases ${VAL_CASES:-still-water poiseuille hydrostatic dam-break} 2>"$OUT/validation.err" \
         | tee "$OUT/validation.md" ;;
   esac
 done
