@@ -11,7 +11,7 @@ if [ -d .whl ] && [ ! -d /tmp/site ]; then
   python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --target /tmp/site .whl/*.whl
 fi
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader | tee "$OUT/gpu.txt"
-for what in "${@:-tests throughput validation}"; do
+for what in ${@:-tests throughput validation}; do
   case $what in
     tests)
       WARPSPH_TEST_DEVICES=cuda:0 timeout 300 python3 -m pytest -q -k "cuda" -p no:cacheprovider tests 2>&1 \
