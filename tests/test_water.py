@@ -281,3 +281,61 @@ def test_step_into_other_state_matches_in_place():
     np.testing.assert_array_equal(la.particle_position.numpy(), lb.particle_position.numpy())
     np.testing.assert_array_equal(la.particle_velocity.numpy(), lb.particle_velocity.numpy())
     assert a.time_host() == b_in.time_host() and a.step == b_in.step == 3
+
+
+def test_hydrostatic_tank_3d():
+    """Case 1 in 3-D (same code, C_3 = 3/(2 pi)): p = rho0 g (H - y) within the 3 % budget
+    (3-D lattice gradient moment at h = 1.3 dx: 0.9935, plus the 1 % density mismatch).
+    Measured at H/dx = 8, t = 0.5 s: 2.1 % (4.6 % at H/dx = 6, where the truncated
+    support at the surface and the five walls covers most particles)."""
+    H, dx = 0.3, 0.0375
+    b = ModelBuilder(3, dx, [0, 0, 0], [0.3, 0.45, 0.3])
+    b.add_water(MaterialWater(sound_speed=10 * np.sqrt(G * H), artificial_viscosity=0.05, density_diffusion=0.1))
+    b.add_block("water", [0, 0, 0], [0.3, H, 0.3])
+    b.add_wall_box([0, 0, 0], [0.3, 0.45, 0.3], open_sides=["y+"])
+    model = b.finalize("cpu")
+    solver = Solver(model, SolverConfig(dx=dx, gravity=[0.0, -G, 0.0]))
+    state = model.state()
+    solver.initialize(state)
+    solver.set_stop_time(state, 0.5)
+    while state.time_host() < 0.5 - 1e-9:
+        for _ in range(50):
+            solver.step(state, state)
+    ls = state.layers["water"]
+    x = ls.particle_position.numpy()
+    assert A.relative_l2(ls.particle_pressure.numpy(), A.hydrostatic_pressure(x[:, 1], H)) < 0.03
+    assert np.linalg.norm(ls.particle_velocity.numpy(), axis=1).max() < 0.02 * np.sqrt(G * H)
+    assert x.min() > 0.0 and x[:, 0].max() < 0.3 and x[:, 2].max() < 0.3
+
+
+def test_poiseuille_summation_density():
+    """Summation density (the option for confined flows) on Poiseuille, n = 10: the same
+    error bound as continuity at n = 10 (1.5 x 1.7 % steady)."""
+    sim = Simulation(_scene("poiseuille", dx=1e-4, density="summation"), "cpu")
+    sim.advance_to(0.3)
+    f = sim.frame().layers["water"]
+    l2, _ = A.poiseuille_errors(f["position"], f["velocity"], 0.3)
+    assert l2 < 1.5 * 0.0172, l2
+
+
+def test_variable_smoothing_length():
+    """variable_h: h = h_factor (m/rho)^(1/d) per particle (paper section 2.3), and the
+    hydrostatic tank still meets its 3 % budget."""
+    sim = Simulation(_scene("hydrostatic", dx=0.05, variable_h=True), "cpu")
+    sim.advance_to(1.0)
+    f = sim.frame().layers["water"]
+    lm = sim.model.layers["water"]
+    h_ref = np.minimum(1.3 * np.sqrt(lm.particle_mass / f["density"]), 1.05 * lm.smoothing_length)
+    np.testing.assert_allclose(f["smoothing_length"], h_ref, rtol=1e-5)
+    assert f["smoothing_length"].std() > 0  # h does vary with depth
+    assert A.relative_l2(f["pressure"], A.hydrostatic_pressure(f["position"][:, 1], 0.5)) < 0.03
+
+
+def test_fixed_dt_argument():
+    """step(..., dt=...) advances the clock by exactly that dt."""
+    model, solver = _periodic_box("cpu")
+    state = model.state()
+    solver.initialize(state)
+    solver.set_stop_time(state, 1e9)
+    solver.step(state, state, dt=1e-4)
+    assert abs(state.time_host() - 1e-4) < 1e-4 * 6e-8  # dt is held in float32

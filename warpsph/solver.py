@@ -229,8 +229,11 @@ class Solver:
                           si.dt],
                   outputs=[so.time, so.dt])
 
-    def step(self, state_in: State, state_out: State):
+    def step(self, state_in: State, state_out: State, dt: float | None = None):
         """Advance state_in by its dt into state_out (velocity Verlet; state_out may be state_in).
+
+        ``dt``: if given, this step uses it instead of the device-held adaptive
+        value (a host write: leave it None inside a captured graph).
 
         1. v^(n+1/2) = v^n + dt/2 a^n;  x^(n+1) = x^n + dt v^(n+1/2)
         2. rho^(n+1) = rho^n + dt drho/dt(x^(n+1), v^(n+1/2))   (density as a
@@ -238,6 +241,8 @@ class Solver:
         3. p = EOS(rho^(n+1)); wall ghosts; a^(n+1)
         4. v^(n+1) = v^(n+1/2) + dt/2 a^(n+1);  t += dt;  next dt
         """
+        if dt is not None:
+            state_in.dt.fill_(float(dt))
         if state_out is not state_in:
             for name, lay_in in state_in.layers.items():
                 lay_out = state_out.layers[name]
