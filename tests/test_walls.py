@@ -4,7 +4,7 @@ import numpy as np
 import warp as wp
 
 from warpsph import geometry
-from warpsph import kernels_water as kw
+from warpsph import kernels_space as kw
 from warpsph.builder import ModelBuilder
 from warpsph.config import MaterialWater, SolverConfig
 from warpsph.solver import Solver

@@ -9,9 +9,9 @@ import numpy as np
 import warp as wp
 
 from . import geometry
-from .config import MaterialWater, Scene
+from .config import MaterialSoil, MaterialWater, Scene
 from .kernels_space import Plates, Space
-from .model import PHASE_WATER, LayerModel, Model, WallModel
+from .model import PHASE_SOIL, PHASE_WATER, LayerModel, Model, WallModel
 from .params import ConfigError
 from .smoothing import SUPPORT, cubic_norm
 
@@ -76,45 +76,67 @@ class ModelBuilder:
         """Add a water layer with this material."""
         self._layers[name] = dict(phase=PHASE_WATER, material=material, x=[], v=[], rho=[])
 
-    def add_particles(self, layer: str, position, velocity=None, density=None):
-        """Add particles (N, dim or 3) with optional velocity and density to a layer."""
+    def add_soil(self, material: MaterialSoil, name: str = "soil"):
+        """Add a soil layer with this material (particle density: material.particle_density)."""
+        self._layers[name] = dict(phase=PHASE_SOIL, material=material, x=[], v=[], rho=[], sigma=[])
+
+    def add_particles(self, layer: str, position, velocity=None, density=None, stress=None):
+        """Add particles (N, dim or 3) with optional velocity, density and (soil) stress (N, 3, 3)."""
         lay = self._layers[layer]
+        if lay["phase"] == PHASE_SOIL:
+            lay["sigma"].append(np.zeros((len(position), 3, 3)) if stress is None else np.asarray(stress, float))
         pos = np.zeros((len(position), 3))
         pos[:, : np.shape(position)[1]] = position
         vel = np.zeros_like(pos)
         if velocity is not None:
             vel[:, : np.shape(velocity)[-1]] = velocity
-        rho = np.full(len(pos), lay["material"].density) if density is None else np.asarray(density, float)
+        rho0 = lay["material"].particle_density if lay["phase"] == PHASE_SOIL else lay["material"].density
+        rho = np.full(len(pos), rho0) if density is None else np.asarray(density, float)
         lay["x"].append(pos)
         lay["v"].append(vel)
         lay["rho"].append(rho)
 
-    def add_block(self, layer: str, lo, hi, velocity=None, pressure: str = "hydrostatic"):
+    def add_block(self, layer: str, lo, hi, velocity=None, pressure: str = "hydrostatic", k0: float = 0.0):
         """Fill the box [lo, hi] with lattice particles.
 
-        ``pressure = "hydrostatic"``: p = rho0 g.(x - s), s the block corner highest
-        against gravity, so the block top is a free surface; the density follows
-        from the inverse Tait equation.
+        ``pressure = "hydrostatic"``, water: p = rho0 g.(x - s), s the block corner
+        highest against gravity (the block top is a free surface), density from the
+        inverse Tait equation. Soil: the geostatic stress sigma_v = -rho g.(x - s)
+        along gravity and sigma_h = K0 sigma_v across it (K0 = ``k0``, or the
+        elastic nu/(1 - nu) when 0), tension-positive.
         """
         lay = self._layers[layer]
         mat = lay["material"]
         pos = geometry.lattice(lo, hi, self.dx, self.dim)
+        vel = None if velocity is None else np.repeat(np.asarray(velocity, float)[None], len(pos), 0)
+        depth_load = None
         if pressure == "hydrostatic" and np.any(self.gravity):
             corners = np.array(np.meshgrid(*[[lo[k], hi[k]] for k in range(self.dim)], indexing="ij"))
             corners = corners.reshape(self.dim, -1).T
             c3 = np.zeros((len(corners), 3))
             c3[:, : self.dim] = corners
             top = c3[np.argmax(-(c3 @ self.gravity))]
-            p = mat.density * ((pos - top) @ self.gravity)
-            rho = tait_density_np(p, mat)
+            depth_load = (pos - top) @ self.gravity  # g.(x - s) = |g| depth >= 0
+        if lay["phase"] == PHASE_SOIL:
+            sigma = np.zeros((len(pos), 3, 3))
+            if depth_load is not None:
+                sv = -mat.particle_density * depth_load  # vertical stress along gravity (compression < 0)
+                kk = k0 if k0 > 0.0 else mat.poisson_ratio / (1.0 - mat.poisson_ratio)
+                gdir = self.gravity / np.linalg.norm(self.gravity)
+                proj = np.outer(gdir, gdir)
+                eye = np.eye(3)
+                sigma = sv[:, None, None] * (proj + kk * (eye - proj))[None]
+            self.add_particles(layer, pos, vel, None, sigma)
+            return
+        if depth_load is not None:
+            rho = tait_density_np(mat.density * depth_load, mat)
         else:
             rho = np.full(len(pos), mat.density)
-        vel = None if velocity is None else np.repeat(np.asarray(velocity, float)[None], len(pos), 0)
         self.add_particles(layer, pos, vel, rho)
 
     # ---- walls -----------------------------------------------------------------
 
-    def _wall(self, pos, normal, slip, velocity, side=None):
+    def _wall(self, pos, normal, slip, velocity, side=None, mirror=None):
         m = len(pos)
         v = np.zeros((m, 3))
         if velocity is not None:
@@ -122,13 +144,14 @@ class ModelBuilder:
         self._walls.append(geometry.WallParticles(
             position=pos, normal=normal,
             side=np.full(m, -1, np.int32) if side is None else side.astype(np.int32),
-            slip=np.full(m, 0 if slip == "no-slip" else 1, np.int32), velocity=v))
+            slip=np.full(m, 0 if slip == "no-slip" else 1, np.int32), velocity=v,
+            mirror=geometry.plane_mirror(normal) if mirror is None else mirror))
 
     def add_wall_box(self, lo, hi, open_sides=(), slip="no-slip", velocity=None, layers=0):
         """Ghost walls around the box [lo, hi] except ``open_sides`` and periodic axes."""
         pos, normal = geometry.box_wall(lo, hi, self.dx, self.dim, layers or self.default_wall_layers,
                                         tuple(open_sides), self.periodic)
-        self._wall(pos, normal, slip, velocity)
+        self._wall(pos, normal, slip, velocity, mirror=geometry.box_mirror(pos, lo, hi, self.dim))
         self._guards += geometry.box_faces(lo, hi, self.dim, tuple(open_sides), self.periodic, margin=self.dx)
 
     def add_wall_polyline(self, points, fluid_side="left", slip="no-slip", velocity=None, layers=0):
@@ -177,10 +200,13 @@ class ModelBuilder:
             rho = np.concatenate(lay["rho"])
             keep = self._drop_overlaps(x, walls)
             mat = lay["material"]
+            soil = lay["phase"] == PHASE_SOIL
+            rho0 = mat.particle_density if soil else mat.density
             layers[name] = LayerModel(
                 name=name, phase=lay["phase"], count=int(keep.sum()),
-                particle_mass=mat.density * self.dx**self.dim, smoothing_length=h0, material=mat,
-                initial_position=x[keep], initial_velocity=v[keep], initial_density=rho[keep])
+                particle_mass=rho0 * self.dx**self.dim, smoothing_length=h0, material=mat,
+                initial_position=x[keep], initial_velocity=v[keep], initial_density=rho[keep],
+                initial_stress=np.concatenate(lay["sigma"])[keep] if soil else None)
         if not layers:
             raise ConfigError("the model has no particles")
 
@@ -213,6 +239,7 @@ class ModelBuilder:
             mask_origin[2] = -0.5 * radius  # z = 0 falls in the single layer of cells
         origin, ndims, mask = _near_wall_mask(walls.position, mask_origin, extent, radius, self.dim)
         wm = WallModel(count=len(walls), volume=self.dx**self.dim, position=wall_pos, normal=vec(walls.normal),
+                       mirror=wp.array(walls.mirror.astype(np.float32), dtype=wp.mat33, device=device),
                        side=wp.array(walls.side, dtype=wp.int32, device=device),
                        slip=wp.array(walls.slip, dtype=wp.int32, device=device),
                        velocity=vec(walls.velocity), grid=wall_grid,
@@ -265,8 +292,10 @@ def builder_from_scene(scene: Scene) -> ModelBuilder:
                      scene.domain.periodic, s.variable_h)
     if scene.water is not None:
         b.add_water(scene.water)
+    if scene.soil is not None:
+        b.add_soil(scene.soil)
     for blk in scene.block:
-        b.add_block(blk.layer, blk.lo, blk.hi, blk.velocity, blk.pressure)
+        b.add_block(blk.layer, blk.lo, blk.hi, blk.velocity, blk.pressure, blk.k0)
     for w in scene.wall:
         if w.kind == "box":
             b.add_wall_box(w.lo, w.hi, w.open or (), w.slip, w.velocity, w.layers)

@@ -82,15 +82,80 @@ class MaterialWater:
 
 
 @dataclass(kw_only=True)
+class MaterialSoil:
+    """Elastic-perfectly plastic soil (Drucker-Prager matched to Mohr-Coulomb in plane strain).
+
+    The ground's density enters through the void ratio e: porosity n = e/(1+e),
+    dry density rho_d = G_s rho_w/(1+e) (used for the particles unless
+    ``density`` overrides it). Stiffness and strength are the scene's values for
+    that density; see warpsph.materials for documented presets.
+    """
+
+    specific_gravity: float = param(2.65, doc="G_s, grain density / water density", gt=1.0, le=10.0)
+    void_ratio: float = param(0.7, doc="e = void volume / solid volume", gt=0.0, le=5.0)
+    density: float = param(0.0, doc="particle density; 0 = dry density G_s rho_w/(1+e)", unit="kg/m^3", ge=0.0)
+    youngs_modulus: float = param(doc="E", unit="Pa", gt=0.0)
+    poisson_ratio: float = param(0.3, doc="nu", gt=0.0, lt=0.5)
+    cohesion: float = param(0.0, doc="c", unit="Pa", ge=0.0)
+    friction_angle: float = param(30.0, doc="phi", unit="deg", gt=0.0, lt=90.0)
+    dilatancy_angle: float = param(0.0, doc="psi (<= phi)", unit="deg", ge=0.0, lt=90.0)
+    permeability: float = param(1.0e-4, doc="hydraulic conductivity k (for coupling)", unit="m/s", gt=0.0)
+    law: str = param("drucker-prager", doc="constitutive law", choices=("drucker-prager", "elastic"))
+    tension_cutoff: bool = param(True, doc="Drucker-Prager tension cut-off (Bui et al. 2008)")
+    artificial_viscosity: float = param(0.1, doc="Monaghan alpha", ge=0.0, le=1.0)
+    artificial_stress: float = param(0.0, doc="Monaghan (2000) epsilon against tensile instability (0.5 typical)",
+                                     ge=0.0, le=1.0)
+    stress_diffusion: float = param(0.1, doc="delta-SPH-type stress diffusion zeta against the odd-even stress "
+                                    "mode (0 = off; without it an elastic column drifts unstable)", ge=0.0, le=1.0)
+    damping: float = param(0.0, doc="local damping xi: a = -xi sqrt(E/(rho h^2)) v (0.02 typical)", ge=0.0, le=1.0)
+    damping_time: float = param(0.0, doc="damping acts for t < damping_time (geostatic stage)", unit="s", ge=0.0)
+
+    def validate(self, path):
+        if self.dilatancy_angle > self.friction_angle:
+            raise ConfigError(f"{path}.dilatancy_angle = {self.dilatancy_angle}: must be <= friction_angle = "
+                              f"{self.friction_angle} [deg]")
+
+    @property
+    def porosity(self) -> float:
+        """n = e/(1+e)."""
+        return self.void_ratio / (1.0 + self.void_ratio)
+
+    @property
+    def dry_density(self) -> float:
+        """rho_d = G_s rho_w/(1+e), rho_w = 1000 kg/m^3."""
+        return self.specific_gravity * 1000.0 / (1.0 + self.void_ratio)
+
+    @property
+    def particle_density(self) -> float:
+        """The density soil particles carry: ``density`` if set, else the dry density."""
+        return self.density if self.density > 0.0 else self.dry_density
+
+    @property
+    def bulk_modulus(self) -> float:
+        return self.youngs_modulus / (3.0 * (1.0 - 2.0 * self.poisson_ratio))
+
+    @property
+    def shear_modulus(self) -> float:
+        return self.youngs_modulus / (2.0 * (1.0 + self.poisson_ratio))
+
+    @property
+    def wave_speed(self) -> float:
+        """P-wave speed sqrt((K + 4G/3)/rho): the soil's acoustic time-step limit."""
+        return ((self.bulk_modulus + 4.0 * self.shear_modulus / 3.0) / self.particle_density) ** 0.5
+
+
+@dataclass(kw_only=True)
 class BlockConfig:
     """A box of particles on the lattice of spacing dx."""
 
     lo: list[float] = param(doc="lower corner", unit="m", length=(2, 3))
     hi: list[float] = param(doc="upper corner", unit="m", length=(2, 3))
-    layer: str = param("water", doc="layer the particles belong to", choices=("water",))
+    layer: str = param("water", doc="layer the particles belong to", choices=("water", "soil"))
     velocity: list[float] | None = param(None, doc="initial velocity", unit="m/s", length=(2, 3))
-    pressure: str = param("hydrostatic", doc="initial pressure: hydrostatic below the block top, or zero",
-                          choices=("hydrostatic", "zero"))
+    pressure: str = param("hydrostatic", doc="initial pressure (water) / stress (soil): hydrostatic or geostatic "
+                          "below the block top, or zero", choices=("hydrostatic", "zero"))
+    k0: float = param(0.0, doc="soil: horizontal/vertical stress ratio of the geostatic start (0 = nu/(1-nu))",
+                      ge=0.0, le=3.0)
 
     def validate(self, path):
         for k, (a, b) in enumerate(zip(self.lo, self.hi)):
@@ -172,6 +237,7 @@ class Scene:
     domain: DomainConfig
     solver: SolverConfig
     water: MaterialWater | None = None
+    soil: MaterialSoil | None = None
     output: OutputConfig = param(default_factory=OutputConfig)
     block: list[BlockConfig] = param(default_factory=list)
     wall: list[WallConfig] = param(default_factory=list)
@@ -186,8 +252,8 @@ class Scene:
         _dims(self.solver, ("gravity",), d, "solver")
         for i, b in enumerate(self.block):
             _dims(b, ("lo", "hi", "velocity"), d, f"block[{i}]")
-            if b.layer == "water" and self.water is None:
-                raise ConfigError(f"block[{i}].layer = 'water': the scene has no [water] table")
+            if getattr(self, b.layer) is None:
+                raise ConfigError(f"block[{i}].layer = {b.layer!r}: the scene has no [{b.layer}] table")
             for k in range(d):
                 if b.lo[k] < self.domain.lo[k] or b.hi[k] > self.domain.hi[k]:
                     raise ConfigError(f"block[{i}] = [{b.lo}, {b.hi}]: must lie inside the domain "

@@ -42,21 +42,43 @@ class WallParticles:
     side: np.ndarray  # (M,) int32: -1 ordinary, 2*plate + s for plate ghosts
     slip: np.ndarray  # (M,) int32: 0 no-slip, 1 free-slip
     velocity: np.ndarray  # (M, 3) prescribed wall velocity
+    mirror: np.ndarray  # (M, 3, 3) reflection taking the fluid side's tensors to the ghost (free-slip)
 
     @staticmethod
     def empty() -> "WallParticles":
         return WallParticles(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0, np.int32),
-                             np.zeros(0, np.int32), np.zeros((0, 3)))
+                             np.zeros(0, np.int32), np.zeros((0, 3)), np.zeros((0, 3, 3)))
 
     @staticmethod
     def concat(parts: list["WallParticles"]) -> "WallParticles":
         if not parts:
             return WallParticles.empty()
         return WallParticles(*[np.concatenate([getattr(p, f) for p in parts]) for f in
-                               ("position", "normal", "side", "slip", "velocity")])
+                               ("position", "normal", "side", "slip", "velocity", "mirror")])
 
     def __len__(self):
         return len(self.position)
+
+
+def plane_mirror(normal: np.ndarray) -> np.ndarray:
+    """M = I - 2 n n^T for each unit normal (a flat wall's reflection), shape (M, 3, 3)."""
+    n = np.asarray(normal, float)
+    return np.eye(3)[None] - 2.0 * np.einsum("ni,nj->nij", n, n)
+
+
+def box_mirror(pos: np.ndarray, lo, hi, dim: int) -> np.ndarray:
+    """Reflections of box ghosts: across every axis on which the ghost lies outside the box.
+
+    A ghost behind a face is reflected across that face; one diagonally behind a
+    corner across both (the ghost-cell corner rule), which keeps normal
+    stresses on their own axes (a single reflection across the diagonal normal
+    would swap sigma_xx and sigma_yy).
+    """
+    out = np.repeat(np.eye(3)[None], len(pos), 0)
+    for k in range(dim):
+        beyond = (pos[:, k] < lo[k]) | (pos[:, k] > hi[k])
+        out[beyond, k, k] = -1.0
+    return out
 
 
 def _normalise(v: np.ndarray) -> np.ndarray:

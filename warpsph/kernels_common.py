@@ -36,6 +36,13 @@ def gather_int(perm: wp.array(dtype=wp.int32), src: wp.array(dtype=wp.int32), ds
 
 
 @wp.kernel
+def gather_mat33(perm: wp.array(dtype=wp.int32), src: wp.array(dtype=wp.mat33), dst: wp.array(dtype=wp.mat33)):
+    """dst[k] = src[perm[k]]."""
+    k = wp.tid()
+    dst[k] = src[perm[k]]
+
+
+@wp.kernel
 def advance_time(
     layer_count: int,
     limits: wp.array(dtype=float),

@@ -124,3 +124,44 @@ def plate_side_sees(plates: Plates, side_tag: int, x: wp.vec3) -> bool:
     if side_tag % 2 == 0:
         return s > 0.0
     return s < 0.0
+
+
+@wp.struct
+class Walls:
+    """Ghost particles as seen by one layer: geometry plus that layer's ghost values."""
+
+    grid: wp.uint64
+    count: int
+    volume: float  # V_w = dx^d
+    position: wp.array(dtype=wp.vec3)
+    normal: wp.array(dtype=wp.vec3)
+    side: wp.array(dtype=wp.int32)
+    slip: wp.array(dtype=wp.int32)
+    velocity: wp.array(dtype=wp.vec3)  # prescribed wall velocity
+    pressure: wp.array(dtype=float)  # this layer's ghost pressure
+    ghost_velocity: wp.array(dtype=wp.vec3)  # mirrored velocity for viscous terms
+    density: wp.array(dtype=float)  # this layer's ghost density
+    stress: wp.array(dtype=wp.mat33)  # this layer's ghost stress (soil; empty for fluids)
+    near: wp.array(dtype=wp.uint8)  # 1 for coarse cells within one search radius of a wall particle
+    near_origin: wp.vec3  # lower corner of the coarse cell grid [m]
+    near_dims: wp.vec3i  # coarse cells per axis
+    near_cell: float  # coarse cell width = search radius [m]
+
+
+@wp.func
+def walls_near(walls: Walls, q: wp.vec3) -> bool:
+    """Whether any wall particle may lie within one search radius of q.
+
+    A static mask over coarse cells (built with the walls) lets particles far
+    from every wall skip the wall-grid query; outside the mask's box: True.
+    """
+    if walls.count == 0:
+        return False
+    c = (q - walls.near_origin) / walls.near_cell
+    ix = int(wp.floor(c[0]))
+    iy = int(wp.floor(c[1]))
+    iz = int(wp.floor(c[2]))
+    d = walls.near_dims
+    if ix < 0 or iy < 0 or iz < 0 or ix >= d[0] or iy >= d[1] or iz >= d[2]:
+        return True
+    return walls.near[(iz * d[1] + iy) * d[0] + ix] != wp.uint8(0)

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import warp as wp
 
-from .kernels_space import Plates, Space, image_shift, image_valid, plate_blocks, plate_side_sees, wrap_periodic
+from .kernels_space import (Plates, Space, Walls, image_shift, image_valid, plate_blocks, plate_side_sees,
+                            walls_near, wrap_periodic)
 from .smoothing import cubic_f, cubic_w
 
 wp.set_module_options({"enable_backward": False})
@@ -33,46 +34,6 @@ class WaterParams:
     h_factor: float  # h = h_factor (m/rho)^(1/d)
     h_max: float  # cap on h (grid radius / 2)
     variable_h: int  # 1: update h from mass and density
-
-
-@wp.struct
-class Walls:
-    """Ghost particles as seen by one layer: geometry plus that layer's ghost values."""
-
-    grid: wp.uint64
-    count: int
-    volume: float  # V_w = dx^d
-    position: wp.array(dtype=wp.vec3)
-    normal: wp.array(dtype=wp.vec3)
-    side: wp.array(dtype=wp.int32)
-    slip: wp.array(dtype=wp.int32)
-    velocity: wp.array(dtype=wp.vec3)  # prescribed wall velocity
-    pressure: wp.array(dtype=float)  # this layer's ghost pressure
-    ghost_velocity: wp.array(dtype=wp.vec3)  # mirrored velocity for viscous terms
-    density: wp.array(dtype=float)  # from the inverse equation of state
-    near: wp.array(dtype=wp.uint8)  # 1 for coarse cells within one search radius of a wall particle
-    near_origin: wp.vec3  # lower corner of the coarse cell grid [m]
-    near_dims: wp.vec3i  # coarse cells per axis
-    near_cell: float  # coarse cell width = search radius [m]
-
-
-@wp.func
-def walls_near(walls: Walls, q: wp.vec3) -> bool:
-    """Whether any wall particle may lie within one search radius of q.
-
-    A static mask over coarse cells (built with the walls) lets particles far
-    from every wall skip the wall-grid query; outside the mask's box: True.
-    """
-    if walls.count == 0:
-        return False
-    c = (q - walls.near_origin) / walls.near_cell
-    ix = int(wp.floor(c[0]))
-    iy = int(wp.floor(c[1]))
-    iz = int(wp.floor(c[2]))
-    d = walls.near_dims
-    if ix < 0 or iy < 0 or iz < 0 or ix >= d[0] or iy >= d[1] or iz >= d[2]:
-        return True
-    return walls.near[(iz * d[1] + iy) * d[0] + ix] != wp.uint8(0)
 
 
 @wp.func

@@ -33,6 +33,7 @@ class LayerModel:
     initial_position: np.ndarray  # (N, 3) host copy for model.state()
     initial_velocity: np.ndarray  # (N, 3)
     initial_density: np.ndarray  # (N,)
+    initial_stress: np.ndarray | None = None  # (N, 3, 3) soil only
 
 
 @dataclass
@@ -43,6 +44,7 @@ class WallModel:
     volume: float  # V_w = dx^d [m^d]
     position: wp.array  # (M,) vec3
     normal: wp.array  # (M,) vec3, unit, into the fluid
+    mirror: wp.array  # (M,) mat33 reflection for free-slip tensors (corner ghosts: across both faces)
     side: wp.array  # (M,) int32: -1 or 2*plate + side
     slip: wp.array  # (M,) int32: 0 no-slip, 1 free-slip
     velocity: wp.array  # (M,) vec3 prescribed wall velocity
@@ -99,11 +101,20 @@ class LayerState:
     particle_id: wp.array
     wall_pressure: wp.array  # ghost pressure this layer sets on each wall particle
     wall_velocity: wp.array  # ghost velocity (no-slip / free-slip mirror)
-    wall_density: wp.array  # ghost density from the inverse equation of state
+    wall_density: wp.array  # ghost density
+    # soil only (None for fluids)
+    particle_stress: wp.array = None  # Cauchy stress, tension-positive, mat33 [Pa]
+    particle_plastic_strain: wp.array = None  # accumulated equivalent plastic strain
+    particle_initial_position: wp.array = None  # for displacements
+    particle_art_stress: wp.array = None  # Monaghan (2000) artificial stress R_a (mat33)
+    particle_stress_diffusion: wp.array = None  # stress diffusion rate D_sigma (mat33) [Pa/s]
+    wall_stress: wp.array = None  # ghost stress this layer sets on each wall particle
 
     @staticmethod
     def create(lm: LayerModel, wall_count: int, device) -> "LayerState":
         n = lm.count
+        soil = lm.phase == PHASE_SOIL
+        mat = lambda m: wp.zeros(m, dtype=wp.mat33, device=device) if soil else None
         return LayerState(
             particle_position=wp.array(lm.initial_position, dtype=wp.vec3, device=device),
             particle_velocity=wp.array(lm.initial_velocity, dtype=wp.vec3, device=device),
@@ -116,11 +127,22 @@ class LayerState:
             wall_pressure=wp.zeros(wall_count, dtype=float, device=device),
             wall_velocity=wp.zeros(wall_count, dtype=wp.vec3, device=device),
             wall_density=wp.zeros(wall_count, dtype=float, device=device),
+            particle_stress=_initial_stress(lm, device) if soil else None,
+            particle_plastic_strain=wp.zeros(n, dtype=float, device=device) if soil else None,
+            particle_initial_position=wp.array(lm.initial_position, dtype=wp.vec3, device=device) if soil else None,
+            particle_art_stress=mat(n),
+            particle_stress_diffusion=mat(n),
+            wall_stress=mat(wall_count),
         )
 
     def arrays(self) -> dict[str, wp.array]:
         """The per-particle arrays (those a reorder permutes)."""
-        return {k: v for k, v in self.__dict__.items() if k.startswith("particle_")}
+        return {k: v for k, v in self.__dict__.items() if k.startswith("particle_") and v is not None}
+
+
+def _initial_stress(lm: LayerModel, device) -> wp.array:
+    stress = lm.initial_stress if lm.initial_stress is not None else np.zeros((lm.count, 3, 3))
+    return wp.array(np.asarray(stress, np.float32), dtype=wp.mat33, device=device)
 
 
 @dataclass

@@ -130,7 +130,20 @@ class Simulation:
             self.solver.step(self.state, self.state)
 
     def advance_to(self, t_target: float, on_batch=None):
-        """Step until the state's time reaches t_target exactly (the last steps are shortened)."""
+        """Step until the state's time reaches t_target exactly (the last steps are shortened).
+
+        A soil layer's local damping is switched off when the time passes its
+        ``damping_time`` (the run stops exactly there first).
+        """
+        for lay in self.solver.layers:
+            t_damp = getattr(lay.layer.material, "damping_time", 0.0)
+            if getattr(lay, "damping_on", None) is not None and lay.layer.material.damping > 0:
+                if self.state.time_host() < t_damp < t_target:
+                    self._advance(t_damp, on_batch)
+                lay.set_damping(self.state.time_host() < t_damp - 1e-12)
+        self._advance(t_target, on_batch)
+
+    def _advance(self, t_target: float, on_batch=None):
         st = self.state
         self.solver.set_stop_time(st, t_target)
         every = self.scene.solver.reorder_every
@@ -169,6 +182,12 @@ class Simulation:
             }
             if self.scene.solver.variable_h:
                 fields["smoothing_length"] = ls.particle_h.numpy()[order]
+            if ls.particle_stress is not None:
+                sig = ls.particle_stress.numpy()[order]
+                fields["stress"] = sig.reshape(len(sig), 9)
+                fields["pressure"] = -np.trace(sig, axis1=1, axis2=2) / 3.0  # mean stress, compression > 0
+                fields["plastic_strain"] = ls.particle_plastic_strain.numpy()[order]
+                fields["displacement"] = fields["position"] - ls.particle_initial_position.numpy()[order]
             layers[name] = fields
         return Frame(step=self.state.step, time=self.state.time_host(), layers=layers)
 

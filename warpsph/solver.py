@@ -5,17 +5,20 @@ on the device in ``state_in.dt`` (computed at the end of the previous step by
 ``advance_time``), with no allocation and no host round-trip, so that on CUDA a
 step can be captured as a graph. ``state_out`` may be ``state_in``.
 
-Time integration is kick-drift-kick leapfrog (velocity Verlet): one force
-evaluation per step, second order for position-dependent forces and symplectic
-at fixed dt; the rates are stored in the state and reused as the first half
-kick of the next step.
+Time integration is velocity Verlet with the density (and the soil stress)
+treated as configuration variables, updated from the half-step velocity
+(docs/THEORY.md section 6); accelerations are stored in the state and reused
+as the first half kick of the next step.
 
 Layer interactions (who sums over whom in each pass):
 
-    pass            destination     sources
-    --------------  --------------  ---------------------------
-    wall ghosts     walls           water            (Adami 2012 extrapolation)
-    forces          water           water, walls     (continuity + momentum)
+    pass              destination   sources
+    ----------------  ------------  ------------------------------------------
+    density / stress  each layer    its own layer, walls (ghost velocity)
+    wall ghosts       walls         each layer, for its own ghost values (Adami 2012)
+    momentum          each layer    its own layer, walls (its ghost values)
+
+(Soil-water coupling, the cross-layer terms, comes with the coupling issue.)
 """
 
 from __future__ import annotations
@@ -24,142 +27,10 @@ import numpy as np
 import warp as wp
 
 from . import kernels_common as kc
-from . import kernels_water as kw
-from .builder import VARIABLE_H_LIMIT
 from .config import SolverConfig
-from .model import Model, State
+from .model import PHASE_SOIL, PHASE_WATER, Model, State
 from .smoothing import SUPPORT
-
-
-class WaterLayerSolver:
-    """Launches the water kernels for one layer and owns its neighbour grid."""
-
-    def __init__(self, model: Model, name: str, config: SolverConfig, stats_offset: int):
-        self.model = model
-        self.name = name
-        self.layer = model.layers[name]
-        self.config = config
-        self.stats_offset = stats_offset
-        mat = self.layer.material
-        h0 = self.layer.smoothing_length
-        p = kw.WaterParams()
-        p.rho0 = mat.density
-        p.c0 = mat.sound_speed
-        p.gamma = mat.gamma
-        p.b = mat.density * mat.sound_speed**2 / mat.gamma
-        p.mass = self.layer.particle_mass
-        p.mu = mat.density * mat.viscosity
-        p.alpha = mat.artificial_viscosity
-        p.delta = mat.density_diffusion
-        p.gravity = wp.vec3(*model.gravity)
-        p.h0 = h0
-        p.h_factor = model.h_factor
-        p.h_max = VARIABLE_H_LIMIT * h0
-        p.variable_h = int(config.variable_h)
-        self.params = p
-        self.grid = wp.HashGrid(*model.grid_dims, device=model.device)
-        self.grid.reserve(self.layer.count)
-        n = self.layer.count
-        self._scratch = {
-            wp.vec3: wp.empty(n, dtype=wp.vec3, device=model.device),
-            wp.float32: wp.empty(n, dtype=wp.float32, device=model.device),
-            wp.int32: wp.empty(n, dtype=wp.int32, device=model.device),
-        }
-        self._perm = wp.empty(n, dtype=wp.int32, device=model.device)
-
-    def time_step_limits(self) -> list[float]:
-        """[cfl h, c0, viscous limit (0 = none), force_number^2 h] for advance_time."""
-        mat = self.layer.material
-        h = self.layer.smoothing_length
-        c = self.config
-        visc = c.viscous_number * h * h / mat.viscosity if mat.viscosity > 0 else 0.0
-        return [c.cfl * h, mat.sound_speed, visc, c.force_number**2 * h]
-
-    def walls(self, ls) -> kw.Walls:
-        wm = self.model.walls
-        w = kw.Walls()
-        w.grid = wm.grid.id if wm.grid is not None else 0
-        w.count = wm.count
-        w.volume = wm.volume
-        w.position, w.normal, w.side, w.slip, w.velocity = wm.position, wm.normal, wm.side, wm.slip, wm.velocity
-        w.pressure, w.ghost_velocity, w.density = ls.wall_pressure, ls.wall_velocity, ls.wall_density
-        w.near = wm.near
-        w.near_origin = wp.vec3(*wm.near_origin)
-        w.near_dims = wp.vec3i(*wm.near_dims)
-        w.near_cell = wm.near_cell
-        return w
-
-    # ---- passes ---------------------------------------------------------------
-
-    def kick_drift(self, si: State, so: State):
-        a, b = si.layers[self.name], so.layers[self.name]
-        m = self.model
-        wp.launch(kw.water_kick_drift, dim=self.layer.count, device=m.device,
-                  inputs=[m.space, m.guards, si.dt, a.particle_position, a.particle_velocity,
-                          a.particle_acceleration],
-                  outputs=[b.particle_position, b.particle_velocity])
-
-    def build_grid(self, so: State):
-        self.grid.build(so.layers[self.name].particle_position, self.model.space.radius)
-
-    def density(self, so: State, dt: wp.array):
-        """rho^(n+1) by continuity (rate pass + update) or by summation; p = EOS(rho)."""
-        b = so.layers[self.name]
-        m = self.model
-        if self.config.density == "summation":
-            wp.launch(kw.water_density_summation, dim=self.layer.count, device=m.device,
-                      inputs=[m.space, m.plates, self.params, self.grid.id, self.walls(b), b.particle_position,
-                              b.particle_h],
-                      outputs=[b.particle_density, b.particle_pressure, b.particle_h])
-            return
-        wp.launch(kw.water_continuity, dim=self.layer.count, device=m.device,
-                  inputs=[m.space, m.plates, self.params, self.grid.id, self.walls(b), b.particle_position,
-                          b.particle_velocity, b.particle_density, b.particle_h],
-                  outputs=[b.particle_density_rate])
-        wp.launch(kw.water_density_update, dim=self.layer.count, device=m.device,
-                  inputs=[m.space, self.params, dt, b.particle_density, b.particle_density_rate],
-                  outputs=[b.particle_density, b.particle_pressure, b.particle_h])
-
-    def wall_ghosts(self, so: State):
-        m = self.model
-        if m.walls.count == 0:
-            return
-        b = so.layers[self.name]
-        wm = m.walls
-        wp.launch(kw.water_wall_ghosts, dim=wm.count, device=m.device,
-                  inputs=[m.space, m.plates, self.params, self.grid.id, wm.position, wm.normal, wm.side, wm.slip,
-                          wm.velocity, b.particle_position, b.particle_velocity, b.particle_density,
-                          b.particle_pressure, b.particle_h],
-                  outputs=[b.wall_pressure, b.wall_velocity, b.wall_density])
-
-    def momentum(self, so: State):
-        b = so.layers[self.name]
-        m = self.model
-        wp.launch(kw.water_momentum, dim=self.layer.count, device=m.device,
-                  inputs=[m.space, m.plates, self.params, self.grid.id, self.walls(b), b.particle_position,
-                          b.particle_velocity, b.particle_density, b.particle_pressure, b.particle_h],
-                  outputs=[b.particle_acceleration])
-
-    def kick(self, so: State, stats: wp.array, dt: wp.array):
-        b = so.layers[self.name]
-        wp.launch(kw.water_kick, dim=self.layer.count, device=self.model.device,
-                  inputs=[self.model.space, dt, b.particle_position, b.particle_velocity, b.particle_acceleration,
-                          b.particle_density, self.stats_offset],
-                  outputs=[b.particle_velocity, stats])
-
-    def reorder(self, state: State):
-        """Sort the layer's particle arrays by grid cell (keeps array identities)."""
-        ls = state.layers[self.name]
-        self.build_grid(state)
-        dev = self.model.device
-        wp.launch(kc.grid_permutation, dim=self.layer.count, inputs=[self.grid.id], outputs=[self._perm],
-                  device=dev)
-        kernels = {wp.vec3: kc.gather_vec3, wp.float32: kc.gather_float, wp.int32: kc.gather_int}
-        for arr in ls.arrays().values():
-            tmp = self._scratch[arr.dtype]
-            wp.launch(kernels[arr.dtype], dim=self.layer.count, inputs=[self._perm, arr], outputs=[tmp],
-                      device=dev)
-            wp.copy(arr, tmp)
+from .solver_layers import SoilLayerSolver, WaterLayerSolver
 
 
 class Solver:
@@ -174,9 +45,9 @@ class Solver:
         self.model = model
         self.config = config
         self.layers = []
+        kinds = {PHASE_WATER: WaterLayerSolver, PHASE_SOIL: SoilLayerSolver}
         for name, lm in model.layers.items():
-            if lm.phase == 1:
-                self.layers.append(WaterLayerSolver(model, name, config, 3 * len(self.layers)))
+            self.layers.append(kinds[lm.phase](model, name, config, 3 * len(self.layers)))
         dev = model.device
         self.stats = wp.zeros(3 * len(self.layers), dtype=float, device=dev)
         limits = [x for lay in self.layers for x in lay.time_step_limits()]
@@ -203,11 +74,11 @@ class Solver:
         """The passes at the new positions x^(n+1), velocities v^(n+1/2)."""
         for lay in self.layers:  # neighbour grids at x^(n+1)
             lay.build_grid(so)
-        for lay in self.layers:  # rho^(n+1): continuity (eq. 4) or summation; p = EOS(rho)
+        for lay in self.layers:  # rho^(n+1) (eq. 4); water: p = EOS(rho); soil: sigma^(n+1) (eq. 7 + law)
             lay.density(so, dt)
         for lay in self.layers:  # ghost wall pressure/velocity from each layer's fluid (Adami 2012)
             lay.wall_ghosts(so)
-        for lay in self.layers:  # accelerations a^(n+1) (eq. 5)
+        for lay in self.layers:  # accelerations a^(n+1) (eqs. 5, 6)
             lay.momentum(so)
 
     def initialize(self, state: State):
@@ -246,8 +117,10 @@ class Solver:
         if state_out is not state_in:
             for name, lay_in in state_in.layers.items():
                 lay_out = state_out.layers[name]
-                for key in ("particle_density", "particle_h", "particle_id"):
-                    wp.copy(getattr(lay_out, key), getattr(lay_in, key))
+                for key in ("particle_density", "particle_h", "particle_id", "particle_stress",
+                            "particle_plastic_strain", "particle_initial_position"):
+                    if getattr(lay_in, key) is not None:
+                        wp.copy(getattr(lay_out, key), getattr(lay_in, key))
         for lay in self.layers:  # half kick, drift
             lay.kick_drift(state_in, state_out)
         self._evaluate(state_out, state_in.dt)

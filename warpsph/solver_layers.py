@@ -1,0 +1,247 @@
+"""Per-layer drivers: each launches its phase's kernels and owns its neighbour grid.
+
+``LayerSolver`` holds what every phase shares (grid, reorder, drift, kick,
+the wall struct); ``WaterLayerSolver`` and ``SoilLayerSolver`` add the passes
+of their phase. ``warpsph.solver.Solver`` calls them in the order of the method.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import warp as wp
+
+from . import kernels_common as kc
+from . import kernels_soil as ks
+from . import kernels_water as kw
+from .builder import VARIABLE_H_LIMIT
+from .config import MaterialSoil, SolverConfig
+from .kernels_constitutive import LAW_DRUCKER_PRAGER, LAW_ELASTIC, SoilLaw, drucker_prager_constants
+from .kernels_space import Walls
+from .model import Model, State
+from .smoothing import cubic_w_np
+
+_GATHER = {wp.vec3: kc.gather_vec3, wp.float32: kc.gather_float, wp.int32: kc.gather_int, wp.mat33: kc.gather_mat33}
+
+
+class LayerSolver:
+    """Shared machinery of one layer: grid, drift, kick, reorder, walls as this layer sees them."""
+
+    def __init__(self, model: Model, name: str, config: SolverConfig, stats_offset: int):
+        self.model = model
+        self.name = name
+        self.layer = model.layers[name]
+        self.config = config
+        self.stats_offset = stats_offset
+        self.grid = wp.HashGrid(*model.grid_dims, device=model.device)
+        self.grid.reserve(self.layer.count)
+        n = self.layer.count
+        self._scratch = {t: wp.empty(n, dtype=t, device=model.device) for t in _GATHER}
+        self._perm = wp.empty(n, dtype=wp.int32, device=model.device)
+
+    def walls(self, ls) -> Walls:
+        wm = self.model.walls
+        w = Walls()
+        w.grid = wm.grid.id if wm.grid is not None else 0
+        w.count = wm.count
+        w.volume = wm.volume
+        w.position, w.normal, w.side, w.slip, w.velocity = wm.position, wm.normal, wm.side, wm.slip, wm.velocity
+        w.pressure, w.ghost_velocity, w.density = ls.wall_pressure, ls.wall_velocity, ls.wall_density
+        w.stress = ls.wall_stress if ls.wall_stress is not None else wp.empty(0, dtype=wp.mat33,
+                                                                              device=self.model.device)
+        w.near = wm.near
+        w.near_origin = wp.vec3(*wm.near_origin)
+        w.near_dims = wp.vec3i(*wm.near_dims)
+        w.near_cell = wm.near_cell
+        return w
+
+    def kick_drift(self, si: State, so: State):
+        """v^(n+1/2) = v^n + dt/2 a^n; x^(n+1) = x^n + dt v^(n+1/2) (with the wall-face guard)."""
+        a, b = si.layers[self.name], so.layers[self.name]
+        m = self.model
+        wp.launch(kw.water_kick_drift, dim=self.layer.count, device=m.device,
+                  inputs=[m.space, m.guards, si.dt, a.particle_position, a.particle_velocity,
+                          a.particle_acceleration],
+                  outputs=[b.particle_position, b.particle_velocity])
+
+    def build_grid(self, so: State):
+        self.grid.build(so.layers[self.name].particle_position, self.model.space.radius)
+
+    def kick(self, so: State, stats: wp.array, dt: wp.array):
+        """v^(n+1) = v^(n+1/2) + dt/2 a^(n+1); max |v|, |a| and the guard flag into stats."""
+        b = so.layers[self.name]
+        wp.launch(kw.water_kick, dim=self.layer.count, device=self.model.device,
+                  inputs=[self.model.space, dt, b.particle_position, b.particle_velocity, b.particle_acceleration,
+                          b.particle_density, self.stats_offset],
+                  outputs=[b.particle_velocity, stats])
+
+    def reorder(self, state: State):
+        """Sort the layer's particle arrays by grid cell (keeps array identities)."""
+        ls = state.layers[self.name]
+        self.build_grid(state)
+        dev = self.model.device
+        wp.launch(kc.grid_permutation, dim=self.layer.count, inputs=[self.grid.id], outputs=[self._perm],
+                  device=dev)
+        for arr in ls.arrays().values():
+            tmp = self._scratch[arr.dtype]
+            wp.launch(_GATHER[arr.dtype], dim=self.layer.count, inputs=[self._perm, arr], outputs=[tmp],
+                      device=dev)
+            wp.copy(arr, tmp)
+
+    def time_step_limits(self) -> list[float]:
+        """[cfl h, wave speed, viscous limit (0 = none), force_number^2 h] for advance_time."""
+        raise NotImplementedError
+
+
+class WaterLayerSolver(LayerSolver):
+    """Water: continuity (or summation), Tait EOS, Adami ghosts, momentum (kernels_water)."""
+
+    def __init__(self, model: Model, name: str, config: SolverConfig, stats_offset: int):
+        super().__init__(model, name, config, stats_offset)
+        mat = self.layer.material
+        h0 = self.layer.smoothing_length
+        p = kw.WaterParams()
+        p.rho0 = mat.density
+        p.c0 = mat.sound_speed
+        p.gamma = mat.gamma
+        p.b = mat.density * mat.sound_speed**2 / mat.gamma
+        p.mass = self.layer.particle_mass
+        p.mu = mat.density * mat.viscosity
+        p.alpha = mat.artificial_viscosity
+        p.delta = mat.density_diffusion
+        p.gravity = wp.vec3(*model.gravity)
+        p.h0 = h0
+        p.h_factor = model.h_factor
+        p.h_max = VARIABLE_H_LIMIT * h0
+        p.variable_h = int(config.variable_h)
+        self.params = p
+
+    def time_step_limits(self) -> list[float]:
+        mat = self.layer.material
+        h = self.layer.smoothing_length
+        c = self.config
+        visc = c.viscous_number * h * h / mat.viscosity if mat.viscosity > 0 else 0.0
+        return [c.cfl * h, mat.sound_speed, visc, c.force_number**2 * h]
+
+    def density(self, so: State, dt: wp.array):
+        """rho^(n+1) by continuity (rate pass + update) or by summation; p = EOS(rho)."""
+        b = so.layers[self.name]
+        m = self.model
+        if self.config.density == "summation":
+            wp.launch(kw.water_density_summation, dim=self.layer.count, device=m.device,
+                      inputs=[m.space, m.plates, self.params, self.grid.id, self.walls(b), b.particle_position,
+                              b.particle_h],
+                      outputs=[b.particle_density, b.particle_pressure, b.particle_h])
+            return
+        wp.launch(kw.water_continuity, dim=self.layer.count, device=m.device,
+                  inputs=[m.space, m.plates, self.params, self.grid.id, self.walls(b), b.particle_position,
+                          b.particle_velocity, b.particle_density, b.particle_h],
+                  outputs=[b.particle_density_rate])
+        wp.launch(kw.water_density_update, dim=self.layer.count, device=m.device,
+                  inputs=[m.space, self.params, dt, b.particle_density, b.particle_density_rate],
+                  outputs=[b.particle_density, b.particle_pressure, b.particle_h])
+
+    def wall_ghosts(self, so: State):
+        m = self.model
+        if m.walls.count == 0:
+            return
+        b = so.layers[self.name]
+        wm = m.walls
+        wp.launch(kw.water_wall_ghosts, dim=wm.count, device=m.device,
+                  inputs=[m.space, m.plates, self.params, self.grid.id, wm.position, wm.normal, wm.side, wm.slip,
+                          wm.velocity, b.particle_position, b.particle_velocity, b.particle_density,
+                          b.particle_pressure, b.particle_h],
+                  outputs=[b.wall_pressure, b.wall_velocity, b.wall_density])
+
+    def momentum(self, so: State):
+        b = so.layers[self.name]
+        m = self.model
+        wp.launch(kw.water_momentum, dim=self.layer.count, device=m.device,
+                  inputs=[m.space, m.plates, self.params, self.grid.id, self.walls(b), b.particle_position,
+                          b.particle_velocity, b.particle_density, b.particle_pressure, b.particle_h],
+                  outputs=[b.particle_acceleration])
+
+
+def soil_law(mat: MaterialSoil) -> SoilLaw:
+    """The constitutive constants of a soil material (host side)."""
+    law = SoilLaw()
+    law.law = LAW_DRUCKER_PRAGER if mat.law == "drucker-prager" else LAW_ELASTIC
+    law.bulk = mat.bulk_modulus
+    law.shear = mat.shear_modulus
+    law.alpha_phi, law.k_c, law.alpha_psi = drucker_prager_constants(mat.cohesion, mat.friction_angle,
+                                                                     mat.dilatancy_angle)
+    law.tension_cutoff = int(mat.tension_cutoff)
+    return law
+
+
+class SoilLayerSolver(LayerSolver):
+    """Soil: velocity gradient + stress update, ghost stress, momentum (kernels_soil)."""
+
+    ART_STRESS_N = 2.55  # exponent n of f_ab^n (Bui et al. 2008 use W(dx)-normalised f with n = 2.55)
+
+    def __init__(self, model: Model, name: str, config: SolverConfig, stats_offset: int):
+        super().__init__(model, name, config, stats_offset)
+        mat: MaterialSoil = self.layer.material
+        h0 = self.layer.smoothing_length
+        p = ks.SoilParams()
+        p.rho0 = mat.particle_density
+        p.mass = self.layer.particle_mass
+        p.c0 = mat.wave_speed
+        p.alpha = mat.artificial_viscosity
+        p.art_eps = mat.artificial_stress
+        p.art_n = self.ART_STRESS_N
+        p.inv_w_dx = 1.0 / float(cubic_w_np(model.dx, h0, model.dim))
+        p.damping = mat.damping * np.sqrt(mat.youngs_modulus / (mat.particle_density * h0 * h0))
+        p.diffusion = mat.stress_diffusion
+        g = np.asarray(model.gravity, float)
+        P = np.outer(g, g) / (g @ g) if np.any(g) else np.zeros((3, 3))
+        k0 = mat.poisson_ratio / (1.0 - mat.poisson_ratio)
+        p.k0_tensor = wp.mat33(*(P + k0 * (np.eye(3) - P)).ravel().tolist())
+        p.gravity = wp.vec3(*model.gravity)
+        p.h0 = h0
+        p.law = soil_law(mat)
+        self.params = p
+        self.damping_on = wp.array([1.0 if mat.damping > 0 else 0.0], dtype=float, device=model.device)
+
+    def time_step_limits(self) -> list[float]:
+        h = self.layer.smoothing_length
+        c = self.config
+        return [c.cfl * h, self.layer.material.wave_speed, 0.0, c.force_number**2 * h]
+
+    def set_damping(self, on: bool):
+        """Switch the local damping (geostatic stage) on or off; outside any captured graph."""
+        self.damping_on.fill_(1.0 if on and self.layer.material.damping > 0 else 0.0)
+
+    def density(self, so: State, dt: wp.array):
+        """sigma^(n+1), plastic strain and drho/dt in one pass, then rho^(n+1)."""
+        b = so.layers[self.name]
+        m = self.model
+        wp.launch(ks.soil_rates_and_stress, dim=self.layer.count, device=m.device,
+                  inputs=[m.space, m.plates, self.params, self.grid.id, self.walls(b), dt, b.particle_position,
+                          b.particle_velocity, b.particle_density, b.particle_h, b.particle_stress,
+                          b.particle_plastic_strain, b.particle_stress_diffusion],
+                  outputs=[b.particle_density_rate, b.particle_stress, b.particle_plastic_strain,
+                           b.particle_art_stress])
+        wp.launch(ks.soil_density_update, dim=self.layer.count, device=m.device,
+                  inputs=[dt, b.particle_density, b.particle_density_rate], outputs=[b.particle_density])
+
+    def wall_ghosts(self, so: State):
+        m = self.model
+        if m.walls.count == 0:
+            return
+        b = so.layers[self.name]
+        wm = m.walls
+        wp.launch(ks.soil_wall_ghosts, dim=wm.count, device=m.device,
+                  inputs=[m.space, m.plates, self.params, self.grid.id, wm.position, wm.normal, wm.mirror, wm.side,
+                          wm.slip,
+                          wm.velocity, b.particle_position, b.particle_velocity, b.particle_density, b.particle_h,
+                          b.particle_stress],
+                  outputs=[b.wall_stress, b.wall_velocity, b.wall_density])
+
+    def momentum(self, so: State):
+        b = so.layers[self.name]
+        m = self.model
+        wp.launch(ks.soil_momentum, dim=self.layer.count, device=m.device,
+                  inputs=[m.space, m.plates, self.params, self.grid.id, self.walls(b), self.damping_on,
+                          b.particle_position, b.particle_velocity, b.particle_density, b.particle_h,
+                          b.particle_stress, b.particle_art_stress],
+                  outputs=[b.particle_acceleration, b.particle_stress_diffusion])
