@@ -1,0 +1,79 @@
+"""Soil layer validation (VALIDATION.md cases 5-6) at CI size.
+
+Stress is tension-positive. Error budget of the geostatic column at H/dx = 20:
+the same lattice moment (1 %) as water; no density-lattice mismatch (the soil
+starts at its reference density); measured 1.0-1.5 %.
+"""
+
+import numpy as np
+import pytest
+
+import warpsph
+from warpsph.simulation import Simulation
+
+G = 9.81
+
+
+def _geostatic(**soil):
+    sc = warpsph.builtin_scene("geostatic")
+    for k, v in soil.items():
+        setattr(sc.soil, k, v)
+    return sc
+
+
+def _errors(sim, H=1.0):
+    f = sim.frame().layers["soil"]
+    y = f["position"][:, 1]
+    s = f["stress"].reshape(-1, 3, 3)
+    rho = sim.scene.soil.particle_density
+    nu = sim.scene.soil.poisson_ratio
+    sv = -rho * G * (H - y)  # sigma_v = -rho_d g (H - y)
+    sh = nu / (1 - nu) * sv  # sigma_h = nu/(1 - nu) sigma_v
+    rel = lambda a, b: float(np.sqrt(np.mean((a - b) ** 2) / np.mean(b**2)))
+    ke = 0.5 * sim.model.layers["soil"].particle_mass * float(np.sum(f["velocity"] ** 2))
+    return rel(s[:, 1, 1], sv), rel(s[:, 0, 0], sh), rel(s[:, 2, 2], sh), ke, f
+
+
+def test_geostatic_column(device):
+    """Case 5: from zero stress, gravity + local damping reach sigma_v = -rho g (H - y) and
+    sigma_h = nu/(1 - nu) sigma_v within 3 % (budget above), and the column comes to rest:
+    kinetic energy below 1e-6 of the potential-energy scale m g H N after damping."""
+    sim = Simulation(_geostatic(), device)
+    sim.advance_to(0.5)
+    ev, eh, ez, ke, f = _errors(sim)
+    assert ev < 0.03 and eh < 0.03 and ez < 0.03, (ev, eh, ez)
+    lm = sim.model.layers["soil"]
+    assert ke < 1e-6 * lm.particle_mass * G * 1.0 * lm.count, ke
+    # the damping was switched off at damping_time and the state stayed put
+    assert sim.solver.layers[0].damping_on.numpy()[0] == 0.0
+
+
+def test_stress_diffusion_keeps_the_elastic_column_stable():
+    """What stress diffusion fixes: without it the SPH gradient does not see the odd-even
+    stress mode, which grows in an undamped elastic column (measured: sigma_v error 28 % at
+    t = 0.2 s without, 1.5 % with, from the same geostatic start)."""
+    out = {}
+    for zeta in (0.0, 0.1):
+        sc = _geostatic(stress_diffusion=zeta, damping=0.0, artificial_viscosity=0.0)
+        sc.block[0].pressure = "hydrostatic"  # start in the geostatic state
+        sim = Simulation(sc, "cpu")
+        try:
+            sim.advance_to(0.3)
+            out[zeta] = _errors(sim)[0]
+        except warpsph.InstabilityError:
+            out[zeta] = np.inf
+    assert out[0.1] < 0.03, out
+    assert out[0.0] > 10 * out[0.1], out
+
+
+def test_geostatic_start_is_in_equilibrium():
+    """A column started in the geostatic state (K0 = nu/(1 - nu)) stays there: errors
+    below 3 % and speeds below 1e-3 m/s (an elastic wave of 1e-3 m/s carries a stress
+    rho c_p v = 150 Pa, 1 % of the bottom stress) after 0.3 s without damping."""
+    sc = _geostatic(damping=0.0)
+    sc.block[0].pressure = "hydrostatic"
+    sim = Simulation(sc, "cpu")
+    sim.advance_to(0.3)
+    ev, eh, ez, ke, f = _errors(sim)
+    assert ev < 0.03 and eh < 0.03, (ev, eh)
+    assert np.abs(f["velocity"]).max() < 1e-3
