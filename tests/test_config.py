@@ -21,7 +21,7 @@ from warpsph import ConfigError, builtin_names, builtin_scene, load_scene, scene
 from warpsph.config import Scene, scene_from_dict
 from warpsph.scenes import builtin_text
 
-BUILTIN = ["dam-break", "geostatic", "hydrostatic", "poiseuille", "still-water"]
+BUILTIN = ["column-collapse", "dam-break", "geostatic", "hydrostatic", "poiseuille", "still-water"]
 
 
 def hydrostatic_dict() -> dict:
