@@ -77,3 +77,32 @@ def test_geostatic_start_is_in_equilibrium():
     ev, eh, ez, ke, f = _errors(sim)
     assert ev < 0.03 and eh < 0.03, (ev, eh)
     assert np.abs(f["velocity"]).max() < 1e-3
+
+
+def test_column_collapse_failure_line():
+    """Case 6 (Bui et al. 2008 aluminium bars) at dx = H/20: the early failure mechanism.
+
+    Reference: a Rankine active wedge, failure line at 45 + phi/2 = 54.9 deg from
+    horizontal. Measured here at t = 0.02-0.04 s: 48-52 deg at H/dx = 20 and 40 (the
+    line meets the top at x = 0.085-0.093 m against the expected 0.13 m; the no-slip
+    floor holds the toe back). Bound: within 10 deg of 54.9 (the measured 5-7 deg
+    deficit plus one lattice row of the 20 over the height, atan(1/20) = 3 deg).
+    The top-left corner stays put (the static region), and the wedge moves right.
+    """
+    from warpsph import analysis as A
+
+    sc = warpsph.builtin_scene("column-collapse")
+    sc.solver.dx = 0.005
+    sim = Simulation(sc, "cpu")
+    sim.advance_to(0.03)
+    f = sim.frame().layers["soil"]
+    x0 = f["position"] - f["displacement"]
+    speed = np.linalg.norm(f["velocity"], axis=1)
+    angle, x_top, _ = A.failure_line(x0, speed, sc.solver.dx)
+    phi = sc.soil.friction_angle
+    assert abs(angle - (45 + phi / 2)) < 10.0, angle
+    assert 0.05 < x_top < 0.16, x_top
+    corner = np.argmin(np.hypot(x0[:, 0] - 0.0025, x0[:, 1] - 0.0975))
+    assert np.linalg.norm(f["displacement"][corner]) < 1e-3
+    toe = np.argmin(np.hypot(x0[:, 0] - 0.1975, x0[:, 1] - 0.05))
+    assert f["velocity"][toe, 0] > 0.05  # the wedge slides outwards

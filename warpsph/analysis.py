@@ -75,3 +75,29 @@ def dam_break_reference(path: str | None = None):
 def kinetic_energy(velocity, mass: float) -> float:
     """E_k = sum 1/2 m |v|^2 [J] (per metre of depth in 2-D)."""
     return float(0.5 * mass * np.sum(np.asarray(velocity, float) ** 2))
+
+
+def failure_line(initial_position, speed, dx: float, fraction: float = 0.1, top: float | None = None):
+    """Angle (deg from horizontal) and top intersection of the failure line of a collapsing column.
+
+    The moving wedge is where the speed exceeds ``fraction`` of the largest;
+    in each lattice row its left edge is a point of the failure line, and a
+    least-squares line through those points (rows above 10 % of the height)
+    gives the angle and where it meets the top y = ``top`` (default: the
+    highest row). Measured early, while the wedge slides as one body.
+    Returns (angle_deg, x_at_top, points).
+    """
+    x0 = np.asarray(initial_position)[:, :2]
+    s = np.asarray(speed)
+    moving = s > fraction * s.max()
+    rows = np.round(x0[:, 1] / dx - 0.5).astype(int)
+    pts = []
+    for k in np.unique(rows):
+        row = rows == k
+        if moving[row].any() and not moving[row].all():
+            pts.append((x0[row & moving, 0].min(), x0[row, 1].mean()))
+    pts = np.array(pts)
+    ymax = x0[:, 1].max() + 0.5 * dx if top is None else top
+    sel = pts[:, 1] > 0.1 * ymax
+    slope, icpt = np.polyfit(pts[sel, 0], pts[sel, 1], 1)
+    return float(np.degrees(np.arctan(abs(slope)))), float((ymax - icpt) / slope), pts
