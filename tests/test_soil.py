@@ -106,3 +106,37 @@ def test_column_collapse_failure_line():
     assert np.linalg.norm(f["displacement"][corner]) < 1e-3
     toe = np.argmin(np.hypot(x0[:, 0] - 0.1975, x0[:, 1] - 0.05))
     assert f["velocity"][toe, 0] > 0.05  # the wedge slides outwards
+
+
+def test_soil_presets_and_derived_properties():
+    """n = e/(1+e), rho_d = G_s rho_w/(1+e), K, G from E and nu; presets validate."""
+    from warpsph.materials import SOIL_PRESETS, soil_preset
+
+    loose, dense = SOIL_PRESETS["loose-sand"], SOIL_PRESETS["dense-sand"]
+    assert loose.porosity == pytest.approx(0.9 / 1.9) and dense.porosity == pytest.approx(0.375)
+    assert loose.dry_density == pytest.approx(2650 / 1.9) and dense.dry_density == pytest.approx(2650 / 1.6)
+    m = soil_preset("dense-sand", poisson_ratio=0.25)
+    assert m.bulk_modulus == pytest.approx(50e6 / (3 * 0.5)) and m.shear_modulus == pytest.approx(50e6 / 2.5)
+    # critical gradient of VALIDATION.md: i_c = (G_s - 1)/(1 + e)
+    assert (loose.specific_gravity - 1) / (1 + loose.void_ratio) == pytest.approx(0.868, abs=1e-3)
+
+
+@pytest.mark.parametrize("field,value,needle", [
+    ("friction_angle", 0.0, "friction_angle = 0.0 [deg]: must be > 0.0 and < 90.0"),
+    ("friction_angle", 95.0, "friction_angle = 95.0 [deg]: must be > 0.0 and < 90.0"),
+    ("poisson_ratio", 0.5, "poisson_ratio = 0.5: must be > 0.0 and < 0.5"),
+    ("void_ratio", 0.0, "void_ratio = 0.0: must be > 0.0"),
+    ("youngs_modulus", -1.0, "youngs_modulus = -1.0 [Pa]: must be > 0.0"),
+    ("dilatancy_angle", 35.0, "dilatancy_angle = 35.0: must be <= friction_angle = 30.0"),
+    ("permeability", 0.0, "permeability = 0.0 [m/s]: must be > 0.0"),
+])
+def test_bad_soil_values_name_the_field(field, value, needle):
+    from warpsph.config import scene_from_dict
+    import tomllib
+
+    d = tomllib.loads(warpsph.scenes.builtin_text("geostatic"))
+    d["soil"]["friction_angle"] = 30.0
+    d["soil"][field] = value
+    with pytest.raises(warpsph.ConfigError) as exc:
+        scene_from_dict(d)
+    assert needle in str(exc.value) and "soil." in str(exc.value)
