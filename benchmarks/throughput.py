@@ -36,6 +36,13 @@ def dam_break_scene(n_fluid: float):
     return sc
 
 
+def collapse_scene(n_soil: float):
+    """The built-in column collapse rescaled to ~n_soil particles (0.02 m^2 / dx^2)."""
+    sc = warpsph.builtin_scene("column-collapse")
+    sc.solver.dx = math.sqrt(0.02 / n_soil)
+    return sc
+
+
 def timed(device, fn, steps, repeat):
     out = []
     for _ in range(repeat):
@@ -48,8 +55,8 @@ def timed(device, fn, steps, repeat):
     return statistics.median(out)
 
 
-def measure(n_fluid, device, steps, repeat):
-    sc = dam_break_scene(n_fluid)
+def measure(n_fluid, device, steps, repeat, case="water"):
+    sc = dam_break_scene(n_fluid) if case == "water" else collapse_scene(n_fluid)
     t_build = time.perf_counter()
     sim = Simulation(sc, device, graph=True)
     t_build = time.perf_counter() - t_build
@@ -59,7 +66,7 @@ def measure(n_fluid, device, steps, repeat):
         sim._one_step()
     sim.solver.reorder(st)
     wp.synchronize_device(device)
-    n = sim.model.layers["water"].count
+    n = sim.model.layers["water" if case == "water" else "soil"].count
     nw = sim.model.walls.count
     step = timed(device, sim._one_step, steps, repeat)
 
@@ -67,7 +74,7 @@ def measure(n_fluid, device, steps, repeat):
     passes = {
         "kick_drift": lambda: lay.kick_drift(st, st),
         "grid_build": lambda: lay.build_grid(st),
-        "continuity+update": lambda: lay.density(st, st.dt),
+        "density+update": lambda: lay.density(st, st.dt),
         "wall_ghosts": lambda: lay.wall_ghosts(st),
         "momentum": lambda: lay.momentum(st),
         "kick": lambda: lay.kick(st, sim.solver.stats, st.dt),
@@ -95,6 +102,8 @@ def main(argv=None):
     ap.add_argument("--steps", type=int, default=50)
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--json", default=None)
+    ap.add_argument("--case", default="water", choices=("water", "soil"),
+                    help="water: dam break; soil: column collapse (stress update + momentum)")
     args = ap.parse_args(argv)
     wp.config.log_level = wp.LOG_WARNING
     wp.init()
@@ -102,21 +111,22 @@ def main(argv=None):
     name = dev.name if dev.is_cuda else "cpu"
     rows = []
     for size in args.sizes:
-        r = measure(size, args.device, args.steps, args.repeat)
+        r = measure(size, args.device, args.steps, args.repeat, args.case)
         r["device"] = name
         rows.append(r)
         print(json.dumps(r), file=sys.stderr, flush=True)
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(rows, fh, indent=1)
-    print(f"\nwater step, 2-D dam break, fp32, {name}")
-    print("| particles | walls | ms/step | ns/particle-step | particle-steps/s | momentum ns/p | continuity ns/p "
+    title = "water step, 2-D dam break" if args.case == "water" else "soil step, 2-D column collapse"
+    print(f"\n{title}, fp32, {name}")
+    print("| particles | walls | ms/step | ns/particle-step | particle-steps/s | momentum ns/p | density (+stress) ns/p "
           "| grid build ns/p | reorder ms |")
     print("|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         p = r["passes_ns_per_particle"]
         print(f"| {r['particles']:,} | {r['walls']:,} | {r['step_ms']:.3f} | {r['ns_per_particle_step']:.3f} | "
-              f"{r['particle_steps_per_s']:.3g} | {p['momentum']:.3f} | {p['continuity+update']:.3f} | "
+              f"{r['particle_steps_per_s']:.3g} | {p['momentum']:.3f} | {p['density+update']:.3f} | "
               f"{p['grid_build']:.3f} | {r['reorder_ms']:.3f} |")
 
 
