@@ -10,7 +10,8 @@ from __future__ import annotations
 import warp as wp
 
 from .kernels_constitutive import SoilLaw, jaumann_elastic_trial, plastic_increment, return_map
-from .kernels_space import Plates, Space, Walls, image_shift, image_valid, plate_blocks, plate_side_sees, walls_near
+from .kernels_space import (Plates, Space, Walls, image_shift, image_valid, pair_in_reach, plate_side_sees,
+                            wall_in_reach, walls_near)
 from .smoothing import cubic_f, cubic_w
 
 wp.set_module_options({"enable_backward": False})
@@ -85,11 +86,8 @@ def soil_rates_and_stress(
             d = q - x[j]
             r2 = wp.dot(d, d)
             hab = 0.5 * (hi + h[j])
-            if r2 >= 4.0 * hab * hab or r2 == 0.0:
+            if not pair_in_reach(plates, q, x[j], r2, hab):
                 continue
-            if plates.count > 0:
-                if plate_blocks(plates, q, x[j]):
-                    continue
             gw = cubic_f(wp.sqrt(r2), hab, space.norm, space.dim) * d
             L += (m / rho[j]) * wp.outer(v[j] - vi, gw)
             dr += m * wp.dot(vi - v[j], gw)
@@ -98,9 +96,7 @@ def soil_rates_and_stress(
                 d = q - walls.position[w]
                 r2 = wp.dot(d, d)
                 hab = 0.5 * (hi + soil.h0)
-                if r2 >= 4.0 * hab * hab:
-                    continue
-                if not plate_side_sees(plates, walls.side[w], xi):
+                if not wall_in_reach(plates, walls.side[w], xi, r2, hab):
                     continue
                 gw = cubic_f(wp.sqrt(r2), hab, space.norm, space.dim) * d
                 L += walls.volume * wp.outer(walls.ghost_velocity[w] - vi, gw)
@@ -290,11 +286,8 @@ def soil_momentum(
             d = q - x[j]
             r2 = wp.dot(d, d)
             hab = 0.5 * (hi + h[j])
-            if r2 >= 4.0 * hab * hab or r2 == 0.0:
+            if not pair_in_reach(plates, q, x[j], r2, hab):
                 continue
-            if plates.count > 0:
-                if plate_blocks(plates, q, x[j]):
-                    continue
             rhoj = rho[j]
             r = wp.sqrt(r2)
             gw = cubic_f(r, hab, space.norm, space.dim) * d
@@ -318,9 +311,7 @@ def soil_momentum(
                 d = q - walls.position[w]
                 r2 = wp.dot(d, d)
                 hab = 0.5 * (hi + soil.h0)
-                if r2 >= 4.0 * hab * hab:
-                    continue
-                if not plate_side_sees(plates, walls.side[w], xi):
+                if not wall_in_reach(plates, walls.side[w], xi, r2, hab):
                     continue
                 rhow = walls.density[w]
                 gw = cubic_f(wp.sqrt(r2), hab, space.norm, space.dim) * d

@@ -126,6 +126,24 @@ def plate_side_sees(plates: Plates, side_tag: int, x: wp.vec3) -> bool:
     return s < 0.0
 
 
+@wp.func
+def pair_in_reach(plates: Plates, xa: wp.vec3, xb: wp.vec3, r2: float, hab: float) -> bool:
+    """A distinct neighbour (r > 0) inside the support 2 h_ab and not behind a plate."""
+    if r2 >= 4.0 * hab * hab or r2 == 0.0:
+        return False
+    if plates.count > 0:
+        return not plate_blocks(plates, xa, xb)
+    return True
+
+
+@wp.func
+def wall_in_reach(plates: Plates, side_tag: int, x: wp.vec3, r2: float, hab: float) -> bool:
+    """A wall particle inside the support 2 h_ab whose side the point x is on."""
+    if r2 >= 4.0 * hab * hab:
+        return False
+    return plate_side_sees(plates, side_tag, x)
+
+
 @wp.struct
 class Walls:
     """Ghost particles as seen by one layer: geometry plus that layer's ghost values."""

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import warp as wp
 
-from .kernels_space import (Plates, Space, Walls, image_shift, image_valid, plate_blocks, plate_side_sees,
-                            walls_near, wrap_periodic)
+from .kernels_space import (Plates, Space, Walls, image_shift, image_valid, pair_in_reach, plate_blocks,
+                            plate_side_sees, wall_in_reach, walls_near, wrap_periodic)
 from .smoothing import cubic_f, cubic_w
 
 wp.set_module_options({"enable_backward": False})
@@ -154,11 +154,8 @@ def water_continuity(
             d = q - x[j]
             r2 = wp.dot(d, d)
             hab = 0.5 * (hi + h[j])
-            if r2 >= 4.0 * hab * hab or r2 == 0.0:
+            if not pair_in_reach(plates, q, x[j], r2, hab):
                 continue
-            if plates.count > 0:
-                if plate_blocks(plates, q, x[j]):
-                    continue
             f = cubic_f(wp.sqrt(r2), hab, space.norm, space.dim)
             dr += m * wp.dot(vi - v[j], f * d)
             if diff > 0.0:
@@ -170,9 +167,7 @@ def water_continuity(
                 d = q - walls.position[w]
                 r2 = wp.dot(d, d)
                 hab = 0.5 * (hi + wat.h0)
-                if r2 >= 4.0 * hab * hab:
-                    continue
-                if not plate_side_sees(plates, walls.side[w], xi):
+                if not wall_in_reach(plates, walls.side[w], xi, r2, hab):
                     continue
                 f = cubic_f(wp.sqrt(r2), hab, space.norm, space.dim)
                 dr += wat.rho0 * walls.volume * wp.dot(vi - walls.velocity[w], f * d)
@@ -362,11 +357,8 @@ def water_momentum(
             d = q - x[j]
             r2 = wp.dot(d, d)
             hab = 0.5 * (hi + h[j])
-            if r2 >= 4.0 * hab * hab or r2 == 0.0:
+            if not pair_in_reach(plates, q, x[j], r2, hab):
                 continue
-            if plates.count > 0:
-                if plate_blocks(plates, q, x[j]):
-                    continue
             rhoj = rho[j]
             f = cubic_f(wp.sqrt(r2), hab, space.norm, space.dim)
             gw = f * d
@@ -385,9 +377,7 @@ def water_momentum(
                 d = q - walls.position[w]
                 r2 = wp.dot(d, d)
                 hab = 0.5 * (hi + wat.h0)
-                if r2 >= 4.0 * hab * hab:
-                    continue
-                if not plate_side_sees(plates, walls.side[w], xi):
+                if not wall_in_reach(plates, walls.side[w], xi, r2, hab):
                     continue
                 rhow = walls.density[w]
                 mw = rhow * walls.volume
