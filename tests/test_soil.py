@@ -140,3 +140,46 @@ def test_bad_soil_values_name_the_field(field, value, needle):
     with pytest.raises(warpsph.ConfigError) as exc:
         scene_from_dict(d)
     assert needle in str(exc.value) and "soil." in str(exc.value)
+
+
+def _tension_box(eps):
+    """A doubly periodic elastic block in uniform tension sigma = T (1, 1, 0.6), T = 0.02 E."""
+    from warpsph.builder import ModelBuilder
+    from warpsph.config import MaterialSoil, SolverConfig
+    from warpsph.geometry import lattice
+    from warpsph.solver import Solver
+
+    dx, L = 0.01, 0.2
+    b = ModelBuilder(2, dx, [0, 0], [L, L], gravity=(0, 0), periodic=[True, True])
+    b.add_soil(MaterialSoil(density=2000.0, youngs_modulus=1e6, law="elastic", artificial_stress=eps,
+                            artificial_viscosity=0.1, stress_diffusion=0.0))
+    pts = lattice([0, 0], [L, L], dx, 2)
+    rng = np.random.default_rng(0)
+    b.add_particles("soil", pts, rng.normal(0, 1e-3, (len(pts), 2)),
+                    stress=np.repeat((2e4 * np.diag([1.0, 1.0, 0.6]))[None], len(pts), 0))
+    model = b.finalize("cpu")
+    solver = Solver(model, SolverConfig(dx=dx, gravity=[0.0, 0.0]))
+    state = model.state()
+    solver.initialize(state)
+    solver.set_stop_time(state, 1e9)
+    for _ in range(1800):
+        solver.step(state, state)
+    from scipy.spatial import cKDTree
+
+    x = state.layers["soil"].particle_position.numpy()[:, :2]
+    d, _ = cKDTree(x, boxsize=L).query(x, k=2)
+    return d[:, 1].min() / dx
+
+
+def test_artificial_stress_prevents_tensile_clumping():
+    """What artificial stress fixes: the tensile instability (Swegle et al. 1995).
+
+    Uniform tension is an equilibrium of the continuum; SPH particles in tension
+    pair up. Measured after 1800 steps (t = 0.22 s): without artificial stress the
+    closest pair is 0.78 dx apart, with epsilon = 0.3, n = 4 (Gray, Monaghan &
+    Swift 2001) 0.99 dx (the lattice holds). Bounds: > 0.95 dx with, < 0.85 dx without.
+    """
+    with_art = _tension_box(0.3)
+    without = _tension_box(0.0)
+    assert with_art > 0.95, with_art
+    assert without < 0.85, without

@@ -103,7 +103,7 @@ class MaterialSoil:
     law: str = param("drucker-prager", doc="constitutive law", choices=("drucker-prager", "elastic"))
     tension_cutoff: bool = param(True, doc="Drucker-Prager tension cut-off (Bui et al. 2008)")
     artificial_viscosity: float = param(0.1, doc="Monaghan alpha", ge=0.0, le=1.0)
-    artificial_stress: float = param(0.0, doc="Monaghan (2000) epsilon against tensile instability (0.5 typical)",
+    artificial_stress: float = param(0.0, doc="Monaghan (2000) epsilon against tensile instability (0.3 typical)",
                                      ge=0.0, le=1.0)
     stress_diffusion: float = param(0.1, doc="delta-SPH-type stress diffusion zeta against the odd-even stress "
                                     "mode (0 = off; without it an elastic column drifts unstable)", ge=0.0, le=1.0)

@@ -176,7 +176,7 @@ def soil_law(mat: MaterialSoil) -> SoilLaw:
 class SoilLayerSolver(LayerSolver):
     """Soil: velocity gradient + stress update, ghost stress, momentum (kernels_soil)."""
 
-    ART_STRESS_N = 2.55  # exponent n of f_ab^n (Bui et al. 2008 use W(dx)-normalised f with n = 2.55)
+    ART_STRESS_N = 4.0  # exponent n of f_ab^n (Gray, Monaghan & Swift 2001: n = 4 with epsilon = 0.3)
 
     def __init__(self, model: Model, name: str, config: SolverConfig, stats_offset: int):
         super().__init__(model, name, config, stats_offset)
