@@ -183,3 +183,21 @@ def test_artificial_stress_prevents_tensile_clumping():
     without = _tension_box(0.0)
     assert with_art > 0.95, with_art
     assert without < 0.85, without
+
+
+def test_damping_ends_by_speed():
+    """damping_until_speed: the damping switches off once the settling column's largest
+    speed (which first rises to ~1e-2 m/s) has fallen below 1e-3 m/s, before t_end,
+    and the column stays geostatic after (same 3 % budget)."""
+    sc = _geostatic(damping_time=0.0, damping_until_speed=1e-3)
+    sim = Simulation(sc, "cpu")
+    lay = sim.solver.layers[0]
+    ended_at = None
+    for t in np.arange(0.05, 0.501, 0.05):
+        sim.advance_to(t)
+        if ended_at is None and getattr(lay, "damping_ended", False):
+            ended_at = t
+    assert ended_at is not None and ended_at < 0.5
+    assert lay.damping_on.numpy()[0] == 0.0
+    ev, eh, _, _, f = _errors(sim)
+    assert ev < 0.03 and eh < 0.03, (ev, eh)

@@ -108,7 +108,10 @@ class MaterialSoil:
     stress_diffusion: float = param(0.1, doc="delta-SPH-type stress diffusion zeta against the odd-even stress "
                                     "mode (0 = off; without it an elastic column drifts unstable)", ge=0.0, le=1.0)
     damping: float = param(0.0, doc="local damping xi: a = -xi sqrt(E/(rho h^2)) v (0.02 typical)", ge=0.0, le=1.0)
-    damping_time: float = param(0.0, doc="damping acts for t < damping_time (geostatic stage)", unit="s", ge=0.0)
+    damping_time: float = param(0.0, doc="damping acts for t < damping_time (geostatic stage); 0 = no time limit",
+                                unit="s", ge=0.0)
+    damping_until_speed: float = param(0.0, doc="or: damping ends once the layer's largest speed falls below this "
+                                       "(kinetic energy < m N v^2/2); 0 = time only", unit="m/s", ge=0.0)
 
     def validate(self, path):
         if self.dilatancy_angle > self.friction_angle:

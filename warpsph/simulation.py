@@ -133,15 +133,37 @@ class Simulation:
         """Step until the state's time reaches t_target exactly (the last steps are shortened).
 
         A soil layer's local damping is switched off when the time passes its
-        ``damping_time`` (the run stops exactly there first).
+        ``damping_time`` (the run stops exactly there first), or once its largest
+        speed has risen above ``damping_until_speed`` and fallen back below it.
         """
         for lay in self.solver.layers:
-            t_damp = getattr(lay.layer.material, "damping_time", 0.0)
-            if getattr(lay, "damping_on", None) is not None and lay.layer.material.damping > 0:
+            mat = lay.layer.material
+            if getattr(lay, "damping_on", None) is None or mat.damping <= 0 or getattr(lay, "damping_ended", False):
+                continue
+            t_damp = mat.damping_time  # 0: no time limit
+            if t_damp > 0.0:
                 if self.state.time_host() < t_damp < t_target:
                     self._advance(t_damp, on_batch)
-                lay.set_damping(self.state.time_host() < t_damp - 1e-12)
+                if self.state.time_host() >= t_damp - 1e-12:
+                    lay.set_damping(False)
+                    lay.damping_ended = True
         self._advance(t_target, on_batch)
+
+    def _damping_by_speed(self):
+        """End a soil layer's damping once its largest speed, having exceeded
+        damping_until_speed, falls back below it (checked once per batch)."""
+        stats = None
+        for lay in self.solver.layers:
+            v_stop = getattr(lay.layer.material, "damping_until_speed", 0.0)
+            if v_stop <= 0.0 or getattr(lay, "damping_ended", False) or lay.layer.material.damping <= 0:
+                continue
+            stats = self.solver.stats.numpy() if stats is None else stats
+            vmax = stats[lay.stats_offset]
+            if vmax >= v_stop:
+                lay.damping_armed = True
+            elif getattr(lay, "damping_armed", False):
+                lay.set_damping(False)
+                lay.damping_ended = True
 
     def _advance(self, t_target: float, on_batch=None):
         st = self.state
@@ -160,6 +182,7 @@ class Simulation:
                 if max_steps and st.step >= max_steps:
                     break
             self.solver.check(st)
+            self._damping_by_speed()
             if on_batch is not None:
                 on_batch(st.time_host())
             if max_steps and st.step >= max_steps:
