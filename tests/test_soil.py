@@ -201,3 +201,44 @@ def test_damping_ends_by_speed():
     assert lay.damping_on.numpy()[0] == 0.0
     ev, eh, _, _, f = _errors(sim)
     assert ev < 0.03 and eh < 0.03, (ev, eh)
+
+
+def test_soil_retained_by_thin_plate():
+    """A sheet pile one dx thick retains a 0.4 m cohesionless soil bank (phi = 30 deg).
+
+    Reference: the plate is rigid, so the bank stays at rest in its geostatic
+    state (K0 start 1 - sin phi = 0.5, inside the yield surface): no particle
+    crosses the plate, the largest displacement stays below dx/10 (measured
+    2e-5 m), and the lateral stress next to the plate stays K0 sigma_v within
+    10 %: measured 0.458 against 0.5, the elastic adjustment of the start (a
+    strain of 2e-5 m / 0.2 m = 1e-4 changes stresses by E 1e-4 = 1 kPa, a third
+    of sigma_v at mid-depth)."""
+    from warpsph.builder import ModelBuilder
+    from warpsph.config import MaterialSoil, SolverConfig
+    from warpsph.solver import Solver
+
+    dx = 0.025
+    b = ModelBuilder(2, dx, [0, 0], [0.625, 0.6])
+    mat = MaterialSoil(void_ratio=0.7, youngs_modulus=1e7, friction_angle=30.0, damping=0.05)
+    b.add_soil(mat)
+    b.add_block("soil", [0, 0], [0.3, 0.4], k0=0.5)
+    b.add_wall_box([0, 0], [0.625, 0.6], open_sides=["y+"])
+    b.add_wall_plate([0.3125, 0.0], [0.3125, 0.6], thickness=dx)
+    model = b.finalize("cpu")
+    solver = Solver(model, SolverConfig(dx=dx))
+    state = model.state()
+    solver.initialize(state)
+    solver.set_stop_time(state, 0.3)
+    while state.time_host() < 0.3 - 1e-9:
+        for _ in range(100):
+            solver.step(state, state)
+    ls = state.layers["soil"]
+    x = ls.particle_position.numpy()
+    u = x - ls.particle_initial_position.numpy()
+    assert x[:, 0].max() < 0.3, "soil crossed the plate"
+    assert np.linalg.norm(u, axis=1).max() < dx / 10
+    s = ls.particle_stress.numpy()
+    near = (x[:, 0] > 0.25) & (x[:, 1] > 0.05) & (x[:, 1] < 0.3)
+    sv = -mat.particle_density * G * (0.4 - x[near, 1])
+    ratio = s[near, 0, 0].sum() / sv.sum()
+    assert abs(ratio - 0.5) < 0.05, ratio
