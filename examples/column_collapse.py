@@ -7,11 +7,11 @@ both outputs, and prints the run-out, the height and the early failure-line angl
 """
 
 import argparse
-import os
 
 import numpy as np
 
 import warpsph
+from warpsph.io import open_recorders
 from warpsph import analysis
 
 
@@ -29,13 +29,7 @@ def main(argv=None):
     if args.dx:
         scene.solver.dx = args.dx
     sim = warpsph.Simulation(scene, device=args.device)
-    recorders = []
-    for path, kind in ((args.h5, "RecorderHDF5"), (args.usd, "RecorderUSD")):
-        if path:
-            import warpsph.io as wio
-
-            os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-            recorders.append(getattr(wio, kind)(path, sim.output_info()))
+    recorders = open_recorders(sim.output_info(), h5=args.h5, usd=args.usd)
     t_end = scene.solver.t_end if args.t_end is None else args.t_end
     dx = scene.solver.dx
     for k in range(args.num_frames + 1):

@@ -6,11 +6,11 @@ Prints the front position Z = x/L against the experiment at each frame.
 """
 
 import argparse
-import os
 
 import numpy as np
 
 import warpsph
+from warpsph.io import open_recorders
 from warpsph import analysis
 
 
@@ -26,18 +26,7 @@ def main(argv=None):
 
     scene = warpsph.builtin_scene("dam-break")
     sim = warpsph.Simulation(scene, device=args.device)
-    recorders = []
-    info = sim.output_info()
-    if args.h5:
-        from warpsph.io import RecorderHDF5
-
-        os.makedirs(os.path.dirname(os.path.abspath(args.h5)), exist_ok=True)
-        recorders.append(RecorderHDF5(args.h5, info))
-    if args.usd:
-        from warpsph.io import RecorderUSD
-
-        os.makedirs(os.path.dirname(os.path.abspath(args.usd)), exist_ok=True)
-        recorders.append(RecorderUSD(args.usd, info))
+    recorders = open_recorders(sim.output_info(), h5=args.h5, usd=args.usd)
     L = 0.146
     scale = np.sqrt(2 * 9.81 / L)
     T_ref, Z_ref = analysis.dam_break_reference()

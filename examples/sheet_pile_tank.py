@@ -8,11 +8,11 @@ pressure error against rho g (H - y).
 """
 
 import argparse
-import os
 
 import numpy as np
 
 import warpsph
+from warpsph.io import open_recorders
 from warpsph import analysis
 from warpsph.config import (BlockConfig, DomainConfig, MaterialWater, OutputConfig, Scene, SceneInfo, SolverConfig,
                             WallConfig)
@@ -42,17 +42,7 @@ def main(argv=None):
     scene = make_scene()
     scene.validate()
     sim = warpsph.Simulation(scene, device=args.device)
-    recorders = []
-    if args.h5:
-        from warpsph.io import RecorderHDF5
-
-        os.makedirs(os.path.dirname(os.path.abspath(args.h5)), exist_ok=True)
-        recorders.append(RecorderHDF5(args.h5, sim.output_info()))
-    if args.usd:
-        from warpsph.io import RecorderUSD
-
-        os.makedirs(os.path.dirname(os.path.abspath(args.usd)), exist_ok=True)
-        recorders.append(RecorderUSD(args.usd, sim.output_info()))
+    recorders = open_recorders(sim.output_info(), h5=args.h5, usd=args.usd)
     for k in range(args.num_frames + 1):
         if k:
             sim.advance_to(scene.solver.t_end * k / args.num_frames)

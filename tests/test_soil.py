@@ -50,8 +50,9 @@ def test_geostatic_column(device):
 
 def test_stress_diffusion_keeps_the_elastic_column_stable():
     """What stress diffusion fixes: without it the SPH gradient does not see the odd-even
-    stress mode, which grows in an undamped elastic column (measured: sigma_v error 28 % at
-    t = 0.2 s without, 1.5 % with, from the same geostatic start)."""
+    stress mode, which grows in an undamped elastic column without artificial viscosity
+    (measured at t = 0.3 s from the same geostatic start: sigma_v error 1880 % without,
+    0.35 % with)."""
     out = {}
     for zeta in (0.0, 0.1):
         sc = _geostatic(stress_diffusion=zeta, damping=0.0, artificial_viscosity=0.0)

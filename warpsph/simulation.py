@@ -272,17 +272,11 @@ class Simulation:
             _check_out_dir(out_dir)
             info = self.output_info()
             info.frames_per_second = frames / t_end
+            from .io import open_recorders
+
             stem = os.path.join(out_dir, self.scene.scene.name)
-            if h5:
-                from .io.hdf5 import RecorderHDF5
-
-                recorders.append(RecorderHDF5(stem + ".h5", info))
-                paths += [stem + ".h5", stem + ".xmf"]
-            if usd:
-                from .io.usd import RecorderUSD
-
-                recorders.append(RecorderUSD(stem + ".usdc", info))
-                paths.append(stem + ".usdc")
+            recorders = open_recorders(info, h5=stem + ".h5" if h5 else None, usd=stem + ".usdc" if usd else None)
+            paths = ([stem + ".h5", stem + ".xmf"] if h5 else []) + ([stem + ".usdc"] if usd else [])
         bar = None
         if progress:
             from tqdm import tqdm

@@ -37,6 +37,7 @@ class LayerSolver:
         n = self.layer.count
         self._scratch = {t: wp.empty(n, dtype=t, device=model.device) for t in _GATHER}
         self._perm = wp.empty(n, dtype=wp.int32, device=model.device)
+        self._no_stress = wp.empty(0, dtype=wp.mat33, device=model.device)  # fluids: no ghost stress
 
     def walls(self, ls) -> Walls:
         wm = self.model.walls
@@ -46,8 +47,7 @@ class LayerSolver:
         w.volume = wm.volume
         w.position, w.normal, w.side, w.slip, w.velocity = wm.position, wm.normal, wm.side, wm.slip, wm.velocity
         w.pressure, w.ghost_velocity, w.density = ls.wall_pressure, ls.wall_velocity, ls.wall_density
-        w.stress = ls.wall_stress if ls.wall_stress is not None else wp.empty(0, dtype=wp.mat33,
-                                                                              device=self.model.device)
+        w.stress = ls.wall_stress if ls.wall_stress is not None else self._no_stress
         w.near = wm.near
         w.near_origin = wp.vec3(*wm.near_origin)
         w.near_dims = wp.vec3i(*wm.near_dims)
