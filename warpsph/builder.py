@@ -78,13 +78,14 @@ class ModelBuilder:
 
     def add_soil(self, material: MaterialSoil, name: str = "soil"):
         """Add a soil layer with this material (particle density: material.particle_density)."""
-        self._layers[name] = dict(phase=PHASE_SOIL, material=material, x=[], v=[], rho=[], sigma=[])
+        self._layers[name] = dict(phase=PHASE_SOIL, material=material, x=[], v=[], rho=[], sigma=[], geo=[])
 
     def add_particles(self, layer: str, position, velocity=None, density=None, stress=None):
         """Add particles (N, dim or 3) with optional velocity, density and (soil) stress (N, 3, 3)."""
         lay = self._layers[layer]
         if lay["phase"] == PHASE_SOIL:
             lay["sigma"].append(np.zeros((len(position), 3, 3)) if stress is None else np.asarray(stress, float))
+            lay["geo"].append(np.zeros(len(position), bool))
         pos = np.zeros((len(position), 3))
         pos[:, : np.shape(position)[1]] = position
         vel = np.zeros_like(pos)
@@ -103,7 +104,9 @@ class ModelBuilder:
         highest against gravity (the block top is a free surface), density from the
         inverse Tait equation. Soil: the geostatic stress sigma_v = -rho g.(x - s)
         along gravity and sigma_h = K0 sigma_v across it (K0 = ``k0``, or the
-        elastic nu/(1 - nu) when 0), tension-positive.
+        elastic nu/(1 - nu) when 0), tension-positive. In a model with a water
+        layer the soil is saturated and this is the effective stress of the
+        buoyant weight, rho -> rho - (1 - n) rho_w.
         """
         lay = self._layers[layer]
         mat = lay["material"]
@@ -127,6 +130,7 @@ class ModelBuilder:
                 eye = np.eye(3)
                 sigma = sv[:, None, None] * (proj + kk * (eye - proj))[None]
             self.add_particles(layer, pos, vel, None, sigma)
+            lay["geo"][-1][:] = depth_load is not None  # scaled to the buoyant weight if the scene has water
             return
         if depth_load is not None:
             rho = tait_density_np(mat.density * depth_load, mat)
@@ -202,11 +206,19 @@ class ModelBuilder:
             mat = lay["material"]
             soil = lay["phase"] == PHASE_SOIL
             rho0 = mat.particle_density if soil else mat.density
+            sigma = None
+            if soil:
+                sigma = np.concatenate(lay["sigma"])
+                waters = [w for w in self._layers.values() if w["phase"] == PHASE_WATER]
+                if waters:  # saturated: the geostatic start carries the buoyant weight only
+                    geo = np.concatenate(lay["geo"])
+                    sigma[geo] *= mat.buoyant_fraction(waters[0]["material"].density)
+                sigma = sigma[keep]
             layers[name] = LayerModel(
                 name=name, phase=lay["phase"], count=int(keep.sum()),
                 particle_mass=rho0 * self.dx**self.dim, smoothing_length=h0, material=mat,
                 initial_position=x[keep], initial_velocity=v[keep], initial_density=rho[keep],
-                initial_stress=np.concatenate(lay["sigma"])[keep] if soil else None)
+                initial_stress=sigma)
         if not layers:
             raise ConfigError("the model has no particles")
 

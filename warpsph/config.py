@@ -100,7 +100,8 @@ class MaterialSoil:
     friction_angle: float = param(30.0, doc="phi", unit="deg", gt=0.0, lt=90.0)
     dilatancy_angle: float = param(0.0, doc="psi (<= phi)", unit="deg", ge=0.0, lt=90.0)
     permeability: float = param(1.0e-4, doc="hydraulic conductivity k (for coupling)", unit="m/s", gt=0.0)
-    law: str = param("drucker-prager", doc="constitutive law", choices=("drucker-prager", "elastic"))
+    law: str = param("drucker-prager", doc="constitutive law; rigid: the soil does not move (a fixed porous "
+                     "skeleton for seepage)", choices=("drucker-prager", "elastic", "rigid"))
     tension_cutoff: bool = param(True, doc="Drucker-Prager tension cut-off (Bui et al. 2008)")
     artificial_viscosity: float = param(0.1, doc="Monaghan alpha", ge=0.0, le=1.0)
     artificial_stress: float = param(0.0, doc="Monaghan (2000) epsilon against tensile instability (0.3 typical)",
@@ -132,6 +133,11 @@ class MaterialSoil:
     def particle_density(self) -> float:
         """The density soil particles carry: ``density`` if set, else the dry density."""
         return self.density if self.density > 0.0 else self.dry_density
+
+    def buoyant_fraction(self, rho_w: float) -> float:
+        """gamma'/gamma = 1 - (1 - n) rho_w/rho: the share of the weight the saturated
+        skeleton carries as effective stress (the rest is buoyancy)."""
+        return 1.0 - (1.0 - self.porosity) * rho_w / self.particle_density
 
     @property
     def bulk_modulus(self) -> float:

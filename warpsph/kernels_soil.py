@@ -32,6 +32,7 @@ class SoilParams:
     diffusion: float  # stress diffusion coefficient zeta (0 = off)
     k0_tensor: wp.mat33  # P + K0 (I - P), P = g g^T/|g|^2: geostatic stress per unit vertical stress
     gravity: wp.vec3
+    geo_gravity: wp.vec3  # gravity times the buoyant fraction: the geostatic gradient of the (effective) stress is rho_s0 geo_gravity
     h0: float
     law: SoilLaw
 
@@ -211,7 +212,7 @@ def soil_wall_ghosts(
         if wall_slip[w] != 0:
             M = wall_mirror[w]
             sg = M * sg * wp.transpose(M)
-        sg = sg - (wp.dot(soil.gravity, sr) / sw) * soil.k0_tensor
+        sg = sg - (wp.dot(soil.geo_gravity, sr) / sw) * soil.k0_tensor
     vg = 2.0 * uw - vt
     if wall_slip[w] != 0:
         vg = vt + (2.0 * wp.dot(uw - vt, n)) * n
@@ -303,7 +304,7 @@ def soil_momentum(
             a += m * (T * gw)
             if zeta > 0.0:
                 xgw = wp.dot(d, gw) / (r2 + 0.01 * hab * hab)
-                geo = (rhoi * wp.dot(soil.gravity, d)) * soil.k0_tensor
+                geo = (rhoi * wp.dot(soil.geo_gravity, d)) * soil.k0_tensor
                 sd += (zeta * hab * 2.0 * xgw * m / rhoj) * (sig_a - sigma[j] + geo)
                 shep += (m / rhoj) * cubic_w(r, hab, space.norm, space.dim)
         if walls_near(walls, q):
@@ -325,7 +326,7 @@ def soil_momentum(
                 if zeta > 0.0:
                     r = wp.sqrt(r2)
                     xgw = wp.dot(d, gw) / (r2 + 0.01 * hab * hab)
-                    geo = (rhoi * wp.dot(soil.gravity, d)) * soil.k0_tensor
+                    geo = (rhoi * wp.dot(soil.geo_gravity, d)) * soil.k0_tensor
                     sd += (zeta * hab * 2.0 * xgw * walls.volume) * (sig_a - walls.stress[w] + geo)
                     shep += walls.volume * cubic_w(r, hab, space.norm, space.dim)
     acc_out[i] = a + soil.gravity - (soil.damping * damping_on[0]) * vi

@@ -160,6 +160,7 @@ class Walls:
     ghost_velocity: wp.array(dtype=wp.vec3)  # mirrored velocity for viscous terms
     density: wp.array(dtype=float)  # this layer's ghost density
     stress: wp.array(dtype=wp.mat33)  # this layer's ghost stress (soil; empty for fluids)
+    porosity: wp.array(dtype=float)  # porosity n_w at each wall particle as water sees it (empty for soil)
     near: wp.array(dtype=wp.uint8)  # 1 for coarse cells within one search radius of a wall particle
     near_origin: wp.vec3  # lower corner of the coarse cell grid [m]
     near_dims: wp.vec3i  # coarse cells per axis

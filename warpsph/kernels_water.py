@@ -25,7 +25,7 @@ class WaterParams:
     c0: float  # numerical sound speed [m/s]
     gamma: float  # Tait exponent
     b: float  # Tait stiffness B = rho0 c0^2 / gamma [Pa]
-    mass: float  # particle mass m [kg]
+    mass: float  # reference particle mass rho0 dx^d [kg] (particles carry their own: mass array)
     mu: float  # dynamic viscosity mu = rho0 nu [Pa s]
     alpha: float  # Monaghan artificial viscosity coefficient
     delta: float  # delta-SPH density diffusion coefficient
@@ -103,9 +103,9 @@ def water_kick_drift(
 
 
 @wp.func
-def smoothing_length(space: Space, wat: WaterParams, rho: float) -> float:
+def smoothing_length(space: Space, wat: WaterParams, m: float, rho: float) -> float:
     """h = h_factor (m/rho)^(1/d), capped at h_max (paper section 2.3)."""
-    vol = wat.mass / rho
+    vol = m / rho
     hd = wp.sqrt(vol)
     if space.dim == 3:
         hd = wp.pow(vol, 1.0 / 3.0)
@@ -123,17 +123,21 @@ def water_continuity(
     v: wp.array(dtype=wp.vec3),
     rho: wp.array(dtype=float),
     h: wp.array(dtype=float),
+    mass: wp.array(dtype=float),
+    poro: wp.array(dtype=float),
     drho_out: wp.array(dtype=float),
 ):
-    """Density rate by continuity (paper eq. 4) at x^(n+1) with v^(n+1/2):
+    """Rate of the apparent density rho = n rho_w by continuity (paper eq. 4) at
+    x^(n+1) with v^(n+1/2) (n: porosity at the particle, 1 outside soil):
 
         drho_a/dt = sum_b m_b v_ab . grad_a W_ab + sum_w m_w (v_a - u_w) . grad_a W_aw
 
-    (m_w = rho0 V_w, u_w the prescribed wall velocity), plus the delta-SPH
-    diffusion of Molteni & Colagrossi (2009) over water pairs, with the
-    hydrostatic density difference removed (Fourtakas et al. 2019):
+    (m_w = n_w rho0 V_w, u_w the prescribed wall velocity), plus the delta-SPH
+    diffusion of Molteni & Colagrossi (2009) over water pairs, acting on the
+    intrinsic density rho* = rho/n (so that the jump of rho at a soil surface is
+    not smoothed away), with the hydrostatic difference removed (Fourtakas et al. 2019):
 
-        + delta h_ab c0 sum_b 2 [(rho_a - rho_b) - rho0 g.x_ab/c0^2] x_ab.grad_a W_ab/(r^2+eta^2) m_b/rho_b
+        + n_a delta h_ab c0 sum_b 2 [(rho*_a - rho*_b) - rho0 g.x_ab/c0^2] x_ab.grad_a W_ab/(r^2+eta^2) m_b/rho_b
     """
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
@@ -141,7 +145,8 @@ def water_continuity(
     vi = v[i]
     rhoi = rho[i]
     hi = h[i]
-    m = wat.mass
+    ni = poro[i]
+    rsi = rhoi / ni
     diff = wat.delta * wat.c0
     hyd = wat.rho0 / (wat.c0 * wat.c0)
     dr = float(0.0)
@@ -157,11 +162,12 @@ def water_continuity(
             if not pair_in_reach(plates, q, x[j], r2, hab):
                 continue
             f = cubic_f(wp.sqrt(r2), hab, space.norm, space.dim)
-            dr += m * wp.dot(vi - v[j], f * d)
+            mj = mass[j]
+            dr += mj * wp.dot(vi - v[j], f * d)
             if diff > 0.0:
                 rhoj = rho[j]
                 xgw = r2 * f / (r2 + 0.01 * hab * hab)
-                dr += diff * hab * 2.0 * ((rhoi - rhoj) - hyd * wp.dot(wat.gravity, d)) * xgw * m / rhoj
+                dr += ni * diff * hab * 2.0 * ((rsi - rhoj / poro[j]) - hyd * wp.dot(wat.gravity, d)) * xgw * mj / rhoj
         if walls_near(walls, q):
             for w in wp.hash_grid_query(walls.grid, q, space.radius):
                 d = q - walls.position[w]
@@ -170,7 +176,7 @@ def water_continuity(
                 if not wall_in_reach(plates, walls.side[w], xi, r2, hab):
                     continue
                 f = cubic_f(wp.sqrt(r2), hab, space.norm, space.dim)
-                dr += wat.rho0 * walls.volume * wp.dot(vi - walls.velocity[w], f * d)
+                dr += walls.porosity[w] * wat.rho0 * walls.volume * wp.dot(vi - walls.velocity[w], f * d)
     drho_out[i] = dr
 
 
@@ -181,17 +187,20 @@ def water_density_update(
     dt_arr: wp.array(dtype=wp.float32),
     rho: wp.array(dtype=float),
     drho: wp.array(dtype=float),
+    mass: wp.array(dtype=float),
+    poro: wp.array(dtype=float),
     rho_out: wp.array(dtype=float),
     p_out: wp.array(dtype=float),
     h_out: wp.array(dtype=float),
 ):
-    """rho^(n+1) = rho^n + dt drho/dt, p = EOS(rho^(n+1)) and, if variable, h from m/rho."""
+    """rho^(n+1) = rho^n + dt drho/dt, the pore pressure p = EOS(rho^(n+1)/n) of the
+    intrinsic density and, if variable, h from m/rho."""
     i = wp.tid()
     r = rho[i] + float(dt_arr[0]) * drho[i]
     rho_out[i] = r
-    p_out[i] = tait_pressure(r, wat)
+    p_out[i] = tait_pressure(r / poro[i], wat)
     if wat.variable_h != 0:
-        h_out[i] = smoothing_length(space, wat, r)
+        h_out[i] = smoothing_length(space, wat, mass[i], r)
 
 
 @wp.kernel
@@ -203,13 +212,15 @@ def water_density_summation(
     walls: Walls,
     x: wp.array(dtype=wp.vec3),
     h: wp.array(dtype=float),
+    mass: wp.array(dtype=float),
+    poro: wp.array(dtype=float),
     rho_out: wp.array(dtype=float),
     p_out: wp.array(dtype=float),
     h_out: wp.array(dtype=float),
 ):
-    """Density by summation rho_a = sum_b m W_ab + sum_w rho0 V_w W_aw (walls count as
-    fluid at the reference density), then p = EOS(rho). For confined flows only:
-    at a free surface the sum is truncated."""
+    """Density by summation rho_a = sum_b m_b W_ab + sum_w n_w rho0 V_w W_aw (walls
+    count as fluid at the reference density), then p = EOS(rho/n). For confined
+    flows only: at a free surface the sum is truncated."""
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
     xi = x[i]
@@ -228,7 +239,7 @@ def water_density_summation(
                 if plates.count > 0:
                     if plate_blocks(plates, q, x[j]):
                         continue
-                s += wat.mass * cubic_w(r, hab, space.norm, space.dim)
+                s += mass[j] * cubic_w(r, hab, space.norm, space.dim)
         if walls_near(walls, q):
             for w in wp.hash_grid_query(walls.grid, q, space.radius):
                 d = q - walls.position[w]
@@ -236,11 +247,11 @@ def water_density_summation(
                 hab = 0.5 * (hi + wat.h0)
                 if r < 2.0 * hab:
                     if plate_side_sees(plates, walls.side[w], xi):
-                        s += wat.rho0 * walls.volume * cubic_w(r, hab, space.norm, space.dim)
+                        s += walls.porosity[w] * wat.rho0 * walls.volume * cubic_w(r, hab, space.norm, space.dim)
     rho_out[i] = s
-    p_out[i] = tait_pressure(s, wat)
+    p_out[i] = tait_pressure(s / poro[i], wat)
     if wat.variable_h != 0:
-        h_out[i] = smoothing_length(space, wat, s)
+        h_out[i] = smoothing_length(space, wat, mass[i], s)
 
 
 @wp.kernel
@@ -259,6 +270,8 @@ def water_wall_ghosts(
     rho: wp.array(dtype=float),
     p: wp.array(dtype=float),
     h: wp.array(dtype=float),
+    poro: wp.array(dtype=float),
+    wall_n: wp.array(dtype=float),
     ghost_p: wp.array(dtype=float),
     ghost_v: wp.array(dtype=wp.vec3),
     ghost_rho: wp.array(dtype=float),
@@ -273,7 +286,10 @@ def water_wall_ghosts(
         rho_w = rho0 (p_w/B + 1)^(1/gamma)
 
     u_w is the prescribed wall velocity; walls do not accelerate (a_w = 0). Only
-    fluid on the ghost's own side of a plate contributes.
+    fluid on the ghost's own side of a plate contributes. In soil, rho_f in the
+    pressure extrapolation is the intrinsic density rho_f/n_f (the pore pressure
+    gradient is rho_w g), and the ghost stores the apparent values n_w p_w and
+    n_w rho_w that the momentum sum reads (n_w: porosity at the wall particle).
     """
     w = wp.tid()
     xw = wall_position[w]
@@ -297,7 +313,7 @@ def water_wall_ghosts(
                 wgt = cubic_w(r, hab, space.norm, space.dim)
                 sw += wgt
                 sp += p[f] * wgt
-                sr += (rho[f] * wgt) * d
+                sr += (rho[f] / poro[f] * wgt) * d
                 sv += v[f] * wgt
     uw = wall_velocity[w]
     pw = float(0.0)
@@ -309,9 +325,10 @@ def water_wall_ghosts(
     if wall_slip[w] != 0:
         n = wall_normal[w]
         vg = vt + (2.0 * wp.dot(uw - vt, n)) * n
-    ghost_p[w] = pw
+    nw = wall_n[w]
+    ghost_p[w] = nw * pw
     ghost_v[w] = vg
-    ghost_rho[w] = tait_density(pw, wat)
+    ghost_rho[w] = nw * tait_density(pw, wat)
 
 
 @wp.kernel
@@ -326,18 +343,28 @@ def water_momentum(
     rho: wp.array(dtype=float),
     p: wp.array(dtype=float),
     h: wp.array(dtype=float),
+    mass: wp.array(dtype=float),
+    poro: wp.array(dtype=float),
+    grad_n: wp.array(dtype=wp.vec3),
     acc_out: wp.array(dtype=wp.vec3),
 ):
-    """Momentum of water (paper eq. 5), one pass over water and wall neighbours:
+    """Momentum of water (paper eq. 5), one pass over water and wall neighbours,
+    with rho the apparent density n rho_w and P = n p the apparent pressure
+    (n = 1 outside soil):
 
-      dv_a/dt = - sum_b m_b (p_a/rho_a^2 + p_b/rho_b^2) grad_a W_ab
+      dv_a/dt = - sum_b m_b (P_a/rho_a^2 + P_b/rho_b^2) grad_a W_ab + (p_a/rho_a) grad n_a
                 + sum_b m_b (mu_a + mu_b)/(rho_a rho_b) x_ab.grad_a W_ab/(r^2+eta^2) v_ab   (Morris et al. 1997)
                 - sum_b m_b Pi_ab grad_a W_ab                                               (Monaghan 1992)
                 + g,
       Pi_ab = -alpha c0 mu_ab / rho_ab,  mu_ab = h_ab v_ab.x_ab/(r^2+eta^2) if v_ab.x_ab < 0.
 
-    Wall neighbours use the ghost pressure, density and mirrored velocity
-    (m_w = rho_w V_w). Pairs separated by a plate do not interact.
+    The first two terms are -grad(n p)/rho + p grad(n)/rho = -n grad(p)/rho, the
+    pore-water pressure force per unit mixture volume of METHOD.md section 4
+    (docs/THEORY.md section 10); grad n comes from the soil layer
+    (kernels_coupling.water_porosity) and the reaction of p grad n acts on the
+    soil there. Wall neighbours use the ghost values (apparent pressure and
+    density, mirrored velocity, m_w = rho_w V_w). Pairs separated by a plate do
+    not interact.
     """
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
@@ -345,8 +372,7 @@ def water_momentum(
     vi = v[i]
     rhoi = rho[i]
     hi = h[i]
-    pri = p[i] / (rhoi * rhoi)
-    m = wat.mass
+    pri = poro[i] * p[i] / (rhoi * rhoi)
     a = wp.vec3(0.0)
     for img in range(space.image_count):
         shift = image_shift(space, xi, img)
@@ -360,12 +386,13 @@ def water_momentum(
             if not pair_in_reach(plates, q, x[j], r2, hab):
                 continue
             rhoj = rho[j]
+            m = mass[j]
             f = cubic_f(wp.sqrt(r2), hab, space.norm, space.dim)
             gw = f * d
             vab = vi - v[j]
             eta = 0.01 * hab * hab
             xgw = r2 * f / (r2 + eta)  # x_ab . grad W / (r^2 + eta^2)
-            coef = -m * (pri + p[j] / (rhoj * rhoj))
+            coef = -m * (pri + poro[j] * p[j] / (rhoj * rhoj))
             coef_v = m * 2.0 * wat.mu / (rhoi * rhoj) * xgw
             vr = wp.dot(vab, d)
             if vr < 0.0 and wat.alpha > 0.0:
@@ -393,7 +420,7 @@ def water_momentum(
                     mu_ab = hab * vr / (r2 + eta)
                     coef += mw * wat.alpha * wat.c0 * mu_ab / (0.5 * (rhoi + rhow))
                 a += coef * gw + coef_v * vab
-    acc_out[i] = a + wat.gravity
+    acc_out[i] = a + (p[i] / rhoi) * grad_n[i] + wat.gravity
 
 
 @wp.kernel

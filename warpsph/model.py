@@ -109,6 +109,13 @@ class LayerState:
     particle_art_stress: wp.array = None  # Monaghan (2000) artificial stress R_a (mat33)
     particle_stress_diffusion: wp.array = None  # stress diffusion rate D_sigma (mat33) [Pa/s]
     wall_stress: wp.array = None  # ghost stress this layer sets on each wall particle
+    # water only (None for soil): porosity seen from the soil layer (1 without soil)
+    particle_mass: wp.array = None  # per-particle mass [kg]: n0 rho0 dx^d (set at the first initialize)
+    particle_porosity: wp.array = None  # n at the particle (kernels_coupling.water_porosity)
+    particle_porosity_grad: wp.array = None  # grad n [1/m]
+    wall_porosity: wp.array = None  # n at each wall particle
+    # soil only: the drag acceleration from water (coupled scenes)
+    particle_drag: wp.array = None
 
     @staticmethod
     def create(lm: LayerModel, wall_count: int, device) -> "LayerState":
@@ -133,6 +140,11 @@ class LayerState:
             particle_art_stress=mat(n),
             particle_stress_diffusion=mat(n),
             wall_stress=mat(wall_count),
+            particle_mass=None if soil else wp.full(n, lm.particle_mass, dtype=float, device=device),
+            particle_porosity=None if soil else wp.ones(n, dtype=float, device=device),
+            particle_porosity_grad=None if soil else wp.zeros(n, dtype=wp.vec3, device=device),
+            wall_porosity=None if soil else wp.ones(wall_count, dtype=float, device=device),
+            particle_drag=wp.zeros(n, dtype=wp.vec3, device=device) if soil else None,
         )
 
     def arrays(self) -> dict[str, wp.array]:
@@ -155,6 +167,7 @@ class State:
     time: wp.array = None
     dt: wp.array = None
     step: int = 0
+    initialized: bool = False  # Solver.initialize has run (water masses scaled by the porosity)
 
     def __post_init__(self):
         if self.time is None:

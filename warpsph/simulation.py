@@ -211,6 +211,12 @@ class Simulation:
                 fields["pressure"] = -np.trace(sig, axis1=1, axis2=2) / 3.0  # mean stress, compression > 0
                 fields["plastic_strain"] = ls.particle_plastic_strain.numpy()[order]
                 fields["displacement"] = fields["position"] - ls.particle_initial_position.numpy()[order]
+            if self.solver.coupling is not None and ls.particle_porosity is not None:
+                # water in soil: pressure is the pore pressure, density the apparent n rho_w
+                n = ls.particle_porosity.numpy()[order]
+                fields["porosity"] = n
+                fields["mass"] = ls.particle_mass.numpy()[order]
+                fields["darcy_flux"] = n[:, None] * fields["velocity"]  # q = n v_w (soil at rest) [m/s]
             layers[name] = fields
         return Frame(step=self.state.step, time=self.state.time_host(), layers=layers)
 

@@ -15,10 +15,14 @@ Layer interactions (who sums over whom in each pass):
     pass              destination   sources
     ----------------  ------------  ------------------------------------------
     density / stress  each layer    its own layer, walls (ghost velocity)
+    porosity          walls, water  soil (n at wall particles, then n and grad n at water)
     wall ghosts       walls         each layer, for its own ghost values (Adami 2012)
     momentum          each layer    its own layer, walls (its ghost values)
+    coupling          soil          water, water's wall ghosts (buoyancy, implicit drag)
+                      water         soil, walls standing for soil (implicit drag)
 
-(Soil-water coupling, the cross-layer terms, comes with the coupling issue.)
+The porosity and coupling passes run only in a scene with both water and soil
+(solver_coupling.Coupling, kernels_coupling).
 """
 
 from __future__ import annotations
@@ -30,6 +34,8 @@ from . import kernels_common as kc
 from .config import SolverConfig
 from .model import PHASE_SOIL, PHASE_WATER, Model, State
 from .smoothing import SUPPORT
+from .params import ConfigError
+from .solver_coupling import Coupling
 from .solver_layers import SoilLayerSolver, WaterLayerSolver
 
 
@@ -54,6 +60,17 @@ class Solver:
         self.limits = wp.array(np.array(limits, np.float32), dtype=float, device=dev)
         self.t_stop = wp.array(np.array([np.inf]), dtype=wp.float64, device=dev)
         self._zero_dt = wp.zeros(1, dtype=wp.float32, device=dev)
+        self.coupling = None
+        waters = [lay for lay in self.layers if isinstance(lay, WaterLayerSolver)]
+        soils = [lay for lay in self.layers if isinstance(lay, SoilLayerSolver)]
+        if waters and soils:
+            if len(waters) > 1 or len(soils) > 1:
+                raise ConfigError("layers: coupling supports one water and one soil layer, got "
+                                  f"{len(waters)} and {len(soils)}")
+            if config.density == "summation":
+                raise ConfigError("solver.density = 'summation': not available with soil in the scene "
+                                  "(use 'continuity')")
+            self.coupling = Coupling(model, waters[0], soils[0])
 
     @property
     def support(self) -> float:
@@ -74,25 +91,44 @@ class Solver:
         """The passes at the new positions x^(n+1), velocities v^(n+1/2)."""
         for lay in self.layers:  # neighbour grids at x^(n+1)
             lay.build_grid(so)
-        for lay in self.layers:  # rho^(n+1) (eq. 4); water: p = EOS(rho); soil: sigma^(n+1) (eq. 7 + law)
+        if self.coupling is not None:  # porosity at the water particles from the soil
+            self.coupling.porosity(so)
+        for lay in self.layers:  # rho^(n+1) (eq. 4); water: p = EOS(rho/n); soil: sigma^(n+1) (eq. 7 + law)
             lay.density(so, dt)
+        self._forces(so, dt)
+
+    def _forces(self, so: State, dt: wp.array):
+        """Ghost values, accelerations a^(n+1) (eqs. 5, 6) and the coupling (eq. 8, implicit in dt)."""
         for lay in self.layers:  # ghost wall pressure/velocity from each layer's fluid (Adami 2012)
             lay.wall_ghosts(so)
-        for lay in self.layers:  # accelerations a^(n+1) (eqs. 5, 6)
+        for lay in self.layers:
             lay.momentum(so)
+        if self.coupling is not None:
+            self.coupling.forces(so, dt)
 
     def initialize(self, state: State):
         """Accelerations and the first time step at the current state (t = 0 or a restart).
 
         Runs the passes of a step with dt = 0 (so densities do not change, but
-        p = EOS(rho) is set), then max |v|, |a| and the first dt. Allocates: call
-        it before any graph capture.
+        p = EOS(rho) is set), then max |v|, |a| and the first dt. On a fresh
+        state of a coupled scene the water particles first take the porosity
+        into their mass and density (m = n rho0 dx^d, rho = n rho_w). With
+        coupling the forces are evaluated again with that first dt (the implicit
+        drag depends on it). Allocates: call it before any graph capture.
         """
+        if self.coupling is not None and not state.initialized:
+            for lay in self.layers:
+                lay.build_grid(state)
+            self.coupling.porosity(state)
+            self.coupling.apply_initial_porosity(state)
+        state.initialized = True
         self._evaluate(state, self._zero_dt)
         self.stats.zero_()
         for lay in self.layers:  # max |v|, |a| (a kick with dt = 0)
             lay.kick(state, self.stats, self._zero_dt)
         self._advance_time(state, state)
+        if self.coupling is not None:
+            self._forces(state, state.dt)
 
     def _advance_time(self, si: State, so: State):
         wp.launch(kc.advance_time, dim=1, device=self.model.device,
@@ -118,7 +154,8 @@ class Solver:
             for name, lay_in in state_in.layers.items():
                 lay_out = state_out.layers[name]
                 for key in ("particle_density", "particle_h", "particle_id", "particle_stress",
-                            "particle_plastic_strain", "particle_initial_position"):
+                            "particle_plastic_strain", "particle_initial_position", "particle_mass",
+                            "particle_porosity", "particle_porosity_grad", "wall_porosity"):
                     if getattr(lay_in, key) is not None:
                         wp.copy(getattr(lay_out, key), getattr(lay_in, key))
         for lay in self.layers:  # half kick, drift
@@ -129,6 +166,7 @@ class Solver:
             lay.kick(state_out, self.stats, state_in.dt)
         self._advance_time(state_in, state_out)  # t += dt; next dt
         state_out.step = state_in.step + 1
+        state_out.initialized = state_in.initialized
 
     def reorder(self, state: State):
         """Sort every layer's particles by grid cell (call between steps)."""

@@ -17,7 +17,7 @@ from .builder import VARIABLE_H_LIMIT
 from .config import MaterialSoil, SolverConfig
 from .kernels_constitutive import LAW_DRUCKER_PRAGER, LAW_ELASTIC, SoilLaw, drucker_prager_constants
 from .kernels_space import Walls
-from .model import Model, State
+from .model import PHASE_WATER, Model, State
 from .smoothing import cubic_w_np
 
 _GATHER = {wp.vec3: kc.gather_vec3, wp.float32: kc.gather_float, wp.int32: kc.gather_int, wp.mat33: kc.gather_mat33}
@@ -38,6 +38,7 @@ class LayerSolver:
         self._scratch = {t: wp.empty(n, dtype=t, device=model.device) for t in _GATHER}
         self._perm = wp.empty(n, dtype=wp.int32, device=model.device)
         self._no_stress = wp.empty(0, dtype=wp.mat33, device=model.device)  # fluids: no ghost stress
+        self._no_float = wp.empty(0, dtype=float, device=model.device)  # soil: no wall porosity
 
     def walls(self, ls) -> Walls:
         wm = self.model.walls
@@ -48,6 +49,7 @@ class LayerSolver:
         w.position, w.normal, w.side, w.slip, w.velocity = wm.position, wm.normal, wm.side, wm.slip, wm.velocity
         w.pressure, w.ghost_velocity, w.density = ls.wall_pressure, ls.wall_velocity, ls.wall_density
         w.stress = ls.wall_stress if ls.wall_stress is not None else self._no_stress
+        w.porosity = ls.wall_porosity if ls.wall_porosity is not None else self._no_float
         w.near = wm.near
         w.near_origin = wp.vec3(*wm.near_origin)
         w.near_dims = wp.vec3i(*wm.near_dims)
@@ -129,15 +131,17 @@ class WaterLayerSolver(LayerSolver):
         if self.config.density == "summation":
             wp.launch(kw.water_density_summation, dim=self.layer.count, device=m.device,
                       inputs=[m.space, m.plates, self.params, self.grid.id, self.walls(b), b.particle_position,
-                              b.particle_h],
+                              b.particle_h, b.particle_mass, b.particle_porosity],
                       outputs=[b.particle_density, b.particle_pressure, b.particle_h])
             return
         wp.launch(kw.water_continuity, dim=self.layer.count, device=m.device,
                   inputs=[m.space, m.plates, self.params, self.grid.id, self.walls(b), b.particle_position,
-                          b.particle_velocity, b.particle_density, b.particle_h],
+                          b.particle_velocity, b.particle_density, b.particle_h, b.particle_mass,
+                          b.particle_porosity],
                   outputs=[b.particle_density_rate])
         wp.launch(kw.water_density_update, dim=self.layer.count, device=m.device,
-                  inputs=[m.space, self.params, dt, b.particle_density, b.particle_density_rate],
+                  inputs=[m.space, self.params, dt, b.particle_density, b.particle_density_rate, b.particle_mass,
+                          b.particle_porosity],
                   outputs=[b.particle_density, b.particle_pressure, b.particle_h])
 
     def wall_ghosts(self, so: State):
@@ -149,7 +153,7 @@ class WaterLayerSolver(LayerSolver):
         wp.launch(kw.water_wall_ghosts, dim=wm.count, device=m.device,
                   inputs=[m.space, m.plates, self.params, self.grid.id, wm.position, wm.normal, wm.side, wm.slip,
                           wm.velocity, b.particle_position, b.particle_velocity, b.particle_density,
-                          b.particle_pressure, b.particle_h],
+                          b.particle_pressure, b.particle_h, b.particle_porosity, b.wall_porosity],
                   outputs=[b.wall_pressure, b.wall_velocity, b.wall_density])
 
     def momentum(self, so: State):
@@ -157,7 +161,8 @@ class WaterLayerSolver(LayerSolver):
         m = self.model
         wp.launch(kw.water_momentum, dim=self.layer.count, device=m.device,
                   inputs=[m.space, m.plates, self.params, self.grid.id, self.walls(b), b.particle_position,
-                          b.particle_velocity, b.particle_density, b.particle_pressure, b.particle_h],
+                          b.particle_velocity, b.particle_density, b.particle_pressure, b.particle_h,
+                          b.particle_mass, b.particle_porosity, b.particle_porosity_grad],
                   outputs=[b.particle_acceleration])
 
 
@@ -171,6 +176,15 @@ def soil_law(mat: MaterialSoil) -> SoilLaw:
                                                                      mat.dilatancy_angle)
     law.tension_cutoff = int(mat.tension_cutoff)
     return law
+
+
+def buoyant_fraction(model: Model, mat: MaterialSoil) -> float:
+    """gamma'/gamma of the soil: 1 - (1 - n0) rho_w/rho_s0 in a scene with water (the soil
+    is taken saturated, its stress effective), else 1."""
+    waters = [lm for lm in model.layers.values() if lm.phase == PHASE_WATER]
+    if not waters:
+        return 1.0
+    return mat.buoyant_fraction(waters[0].material.density)
 
 
 class SoilLayerSolver(LayerSolver):
@@ -197,15 +211,35 @@ class SoilLayerSolver(LayerSolver):
         k0 = mat.poisson_ratio / (1.0 - mat.poisson_ratio)
         p.k0_tensor = wp.mat33(*(P + k0 * (np.eye(3) - P)).ravel().tolist())
         p.gravity = wp.vec3(*model.gravity)
+        p.geo_gravity = wp.vec3(*(buoyant_fraction(model, mat) * np.asarray(model.gravity)))
         p.h0 = h0
         p.law = soil_law(mat)
         self.params = p
         self.damping_on = wp.array([1.0 if mat.damping > 0 else 0.0], dtype=float, device=model.device)
 
+    @property
+    def rigid(self) -> bool:
+        """law = "rigid": the particles stay where they are (porosity and drag only)."""
+        return self.layer.material.law == "rigid"
+
     def time_step_limits(self) -> list[float]:
         h = self.layer.smoothing_length
         c = self.config
+        if self.rigid:
+            return [1.0e30, 1.0, 0.0, 1.0]  # sets no limit
         return [c.cfl * h, self.layer.material.wave_speed, 0.0, c.force_number**2 * h]
+
+    def kick_drift(self, si: State, so: State):
+        if not self.rigid:
+            super().kick_drift(si, so)
+        elif so is not si:
+            a, b = si.layers[self.name], so.layers[self.name]
+            wp.copy(b.particle_position, a.particle_position)
+            wp.copy(b.particle_velocity, a.particle_velocity)
+
+    def kick(self, so: State, stats: wp.array, dt: wp.array):
+        if not self.rigid:
+            super().kick(so, stats, dt)
 
     def set_damping(self, on: bool):
         """Switch the local damping (geostatic stage) on or off; outside any captured graph."""
@@ -213,6 +247,8 @@ class SoilLayerSolver(LayerSolver):
 
     def density(self, so: State, dt: wp.array):
         """sigma^(n+1), plastic strain and drho/dt in one pass, then rho^(n+1)."""
+        if self.rigid:
+            return
         b = so.layers[self.name]
         m = self.model
         wp.launch(ks.soil_rates_and_stress, dim=self.layer.count, device=m.device,
@@ -226,7 +262,7 @@ class SoilLayerSolver(LayerSolver):
 
     def wall_ghosts(self, so: State):
         m = self.model
-        if m.walls.count == 0:
+        if m.walls.count == 0 or self.rigid:
             return
         b = so.layers[self.name]
         wm = m.walls
@@ -238,6 +274,8 @@ class SoilLayerSolver(LayerSolver):
                   outputs=[b.wall_stress, b.wall_velocity, b.wall_density])
 
     def momentum(self, so: State):
+        if self.rigid:
+            return
         b = so.layers[self.name]
         m = self.model
         wp.launch(ks.soil_momentum, dim=self.layer.count, device=m.device,

@@ -1,0 +1,97 @@
+"""Soil-water coupling (METHOD.md section 4, docs/THEORY.md section 10; VALIDATION.md cases 7-8).
+
+Water particles overlap the soil layer and see its porosity; the pore pressure
+pushes on the skeleton, the drag (implicit, kernels_coupling) ties the two.
+"""
+
+import numpy as np
+import pytest
+
+import warpsph
+from warpsph.builder import ModelBuilder
+from warpsph.config import MaterialSoil, MaterialWater, SolverConfig
+from warpsph.simulation import Simulation
+from warpsph.solver import Solver
+
+G = 9.81
+
+
+def _momentum(model, state):
+    w, s = state.layers["water"], state.layers["soil"]
+    pw = (w.particle_mass.numpy()[:, None] * w.particle_velocity.numpy()).sum(0)
+    ps = model.layers["soil"].particle_mass * s.particle_velocity.numpy().sum(0)
+    scale = (w.particle_mass.numpy()[:, None] * np.abs(w.particle_velocity.numpy())).sum(0)
+    return pw, ps, scale
+
+
+def test_momentum_of_both_layers_is_conserved(device):
+    """A periodic box without gravity or walls: water streams through a free elastic
+    soil band (so both the drag and the pore-pressure force at the band's faces act).
+    Every coupling force is a pair force, equal and opposite, so the total momentum
+    of both layers stays constant to float32 round-off (measured 3e-7 of the initial
+    momentum after 200 steps, in which a quarter of it passes to the soil)."""
+    L, H, dx = 0.1, 0.08, 0.005
+    b = ModelBuilder(2, dx, (0, 0), (L, H), gravity=(0.0, 0.0), periodic=[True, True])
+    b.add_water(MaterialWater(sound_speed=10.0, density_diffusion=0.1, artificial_viscosity=0.05))
+    b.add_soil(MaterialSoil(youngs_modulus=1e5, void_ratio=0.6, permeability=1e-3, law="elastic"))
+    b.add_block("water", (0, 0), (L, H), pressure="zero", velocity=(0.05, 0.02))
+    b.add_block("soil", (0, 0.02), (L, 0.05), pressure="zero")
+    model = b.finalize(device)
+    solver = Solver(model, SolverConfig(dx=dx, t_end=1.0))
+    state = model.state()
+    solver.initialize(state)
+    pw0, ps0, scale = _momentum(model, state)
+    for _ in range(200):
+        solver.step(state, state)
+    pw, ps, _ = _momentum(model, state)
+    assert ps[0] > 0.2 * pw0[0]  # the drag did work: momentum moved to the soil
+    np.testing.assert_allclose(pw + ps, pw0 + ps0, atol=2e-6 * scale.max())
+
+
+@pytest.mark.parametrize("k", [1e-2, 1e-3, 1e-4, 1e-5])
+def test_darcy_flux_at_one_time_step(device, k):
+    """Case 8 (periodic form): the flux through a rigid skeleton is q = k i (i = 1 from
+    the body force). The time step is 1e-4 s for every k, 4 to 4000 times the explicit
+    drag limit k/(n g); the implicit drag reaches the steady state exactly, so the
+    error is the lattice's porosity sum (0.05 %) plus what is left of the start-up
+    transient exp(-n g t/k) at t = 0.05 s (< 1e-8): 1 % is a loose bound (measured
+    0.2 % at k = 1e-2, 0.02 % below)."""
+    sc = warpsph.builtin_scene("darcy-column")
+    sc.soil.permeability = k
+    sim = Simulation(sc, device)
+    sim.advance_to(sc.solver.t_end)
+    assert sim.state.step <= 1.01 * sc.solver.t_end / sc.solver.dt  # one time step for all k (+ the last split)
+    f = sim.frame().layers["water"]
+    q = float(np.mean(f["darcy_flux"][:, 0]))
+    assert abs(q - k) < 0.01 * k, (q, k)
+    assert np.abs(f["velocity"][:, 1]).max() < 1e-3 * k / 0.375  # no flow across
+    np.testing.assert_allclose(f["porosity"], sc.soil.porosity, rtol=2e-3)
+
+
+def test_submerged_soil_at_rest(device):
+    """Case 7: still water over saturated sand. Pore pressure hydrostatic through the soil,
+    p = rho_w g (0.2 - y), and effective vertical stress sigma'_v = -gamma' (0.1 - y),
+    gamma' = (G_s - 1)/(1 + e) gamma_w. Budget at H_w/dx = 40: the hydrostatic lattice
+    error of the water layer alone (1 %, tests/test_water.py) and, for sigma', the
+    soil surface where the pore pressure is 4 % low over a band of 2h (the two
+    discrete forms of -n grad p, THEORY section 10): measured 0.9 % and 1.9 % at
+    t = 0.5 s (0.3 s damped, then free); bounds 2 % and 3 %."""
+    sc = warpsph.builtin_scene("submerged-soil")
+    sim = Simulation(sc, device)
+    sim.advance_to(sc.solver.t_end)
+    fr = sim.frame()
+    w, s = fr.layers["water"], fr.layers["soil"]
+    y = w["position"][:, 1]
+    deep = y < 0.2 - 3 * sc.solver.dx  # away from the free surface
+    p_ref = 1000.0 * G * (0.2 - y)
+    err_p = np.sqrt(np.mean((w["pressure"][deep] - p_ref[deep]) ** 2)) / (1000.0 * G * 0.2)
+    soil = sc.soil
+    gamma_b = (soil.specific_gravity - 1.0) / (1.0 + soil.void_ratio) * 1000.0 * G
+    ys = s["position"][:, 1]
+    inner = ys < 0.1 - 2 * sc.solver.dx
+    sv_ref = -gamma_b * (0.1 - ys)
+    err_s = np.sqrt(np.mean((s["stress"][inner, 4] - sv_ref[inner]) ** 2)) / (gamma_b * 0.1)
+    assert err_p < 0.02 and err_s < 0.03, (err_p, err_s)
+    assert np.abs(s["displacement"]).max() < 0.05 * sc.solver.dx
+    in_soil = w["porosity"] < 0.5
+    np.testing.assert_allclose(np.median(w["porosity"][in_soil]), soil.porosity, rtol=2e-3)

@@ -1,0 +1,319 @@
+"""Warp kernels of the soil-water coupling (METHOD.md section 4; docs/THEORY.md section 10).
+
+Per unit mixture volume, with u = soil skeleton, w = pore water, n porosity,
+p the pore pressure and R = n^2 gamma_w/k (v_w - v_s):
+
+    soil:  div sigma' - (1-n) grad p + (1-n) rho_g g + R = (1-n) rho_g a_s
+    water:          - n grad p      + n rho_w g     - R = n rho_w a_w
+
+Discrete form (a = water, s = soil particle, V = m/rho, v_s = (1 - n0) m_s/rho_s0
+the solid volume of a soil particle, constant since grains are incompressible):
+
+    n_a      = 1 - sum_s v_s W_as - sum_w V_w (1 - n_w) W_aw          (water_porosity)
+    water:   -n grad p = -grad(n p) + p grad n; the first term in water_momentum,
+             p grad n (a pair sum over soil) here, its reaction on the soil is
+    soil:    f_s = sum_a V_a p_a v_s grad_a W_as  (= -(1 - n) grad p V_s)   (soil_coupling)
+    drag:    f_a<-s = -m_a chi_a V_s W_as (v_a - v_s + dt (A_a - A_s)) = -f_s<-a
+
+chi_a = beta_w/(1 + (beta_w + beta_s) dt), beta_w = n g/k, beta_s = n^2 rho_w g/(k rho_d):
+the backward-Euler (implicit) drag of the two-phase pair over one step, A the
+accelerations without drag (THEORY section 10). Steady Darcy flow is then exact
+at any k dt, and every pair force is equal and opposite (momentum is conserved).
+"""
+
+from __future__ import annotations
+
+import warp as wp
+
+from .kernels_space import Plates, Space, Walls, image_shift, image_valid, plate_blocks, plate_side_sees, walls_near
+from .smoothing import cubic_f, cubic_w
+
+wp.set_module_options({"enable_backward": False})
+
+G_STANDARD = 9.81
+"""Gravity in the definition of the hydraulic conductivity k = kappa rho_w g/mu [m/s^2]."""
+
+
+@wp.struct
+class CouplingParams:
+    """Constants of the soil-water coupling (host-precomputed)."""
+
+    solid_volume: float  # v_s = (1 - n0) m_s / rho_s0, solid volume of one soil particle [m^d]
+    soil_mass: float  # m_s [kg]
+    rho_w: float  # water reference density [kg/m^3]
+    rho_g: float  # grain density G_s rho_w [kg/m^3]
+    k: float  # hydraulic conductivity [m/s]
+    g: float  # G_STANDARD
+    rigid: int  # 1: the soil does not move (beta_s = 0)
+    n_min: float  # floor on the porosity at a water particle
+    h0: float
+
+
+@wp.func
+def cross_in_reach(plates: Plates, xa: wp.vec3, xb: wp.vec3, r2: float, hab: float) -> bool:
+    """Particles of two layers interact inside the support 2h (r = 0 included: the
+    lattices coincide) unless a plate lies between them."""
+    if r2 >= 4.0 * hab * hab:
+        return False
+    if plates.count > 0:
+        return not plate_blocks(plates, xa, xb)
+    return True
+
+
+@wp.func
+def drag_chi(cp: CouplingParams, n: float, dt: float) -> float:
+    """chi = beta_w/(1 + (beta_w + beta_s) dt): the implicit drag coefficient [1/s]."""
+    bw = n * cp.g / cp.k
+    bs = float(0.0)
+    if cp.rigid == 0:
+        bs = n * n * cp.rho_w * cp.g / (cp.k * cp.rho_g * wp.max(1.0 - n, 0.05))
+    return bw / (1.0 + (bw + bs) * dt)
+
+
+@wp.kernel
+def soil_wall_porosity(
+    space: Space,
+    plates: Plates,
+    cp: CouplingParams,
+    soil_grid: wp.uint64,
+    wall_position: wp.array(dtype=wp.vec3),
+    wall_side: wp.array(dtype=wp.int32),
+    xs: wp.array(dtype=wp.vec3),
+    rhos: wp.array(dtype=float),
+    hs: wp.array(dtype=float),
+    wall_n: wp.array(dtype=float),
+):
+    """Porosity at each wall particle, n_w = 1 - sum_s phi_s W_ws / sum_s W_ws with the
+    solid fraction phi_s = v_s rho_s/m_s (Shepard average, as for ghost values); 1
+    where no soil is in reach. Walls then count as soil in the water's porosity sum."""
+    w = wp.tid()
+    xw = wall_position[w]
+    tag = wall_side[w]
+    sw = float(0.0)
+    sphi = float(0.0)
+    for img in range(space.image_count):
+        shift = image_shift(space, xw, img)
+        if not image_valid(shift):
+            continue
+        q = xw + shift
+        for s in wp.hash_grid_query(soil_grid, q, space.radius):
+            d = q - xs[s]
+            r = wp.length(d)
+            hab = 0.5 * (cp.h0 + hs[s])
+            if r < 2.0 * hab:
+                if not plate_side_sees(plates, tag, xs[s]):
+                    continue
+                wgt = cubic_w(r, hab, space.norm, space.dim)
+                sw += wgt
+                sphi += wgt * cp.solid_volume * rhos[s] / cp.soil_mass
+    nw = float(1.0)
+    if sw > 0.0:
+        nw = 1.0 - sphi / sw
+    wall_n[w] = nw
+
+
+@wp.kernel
+def water_porosity(
+    space: Space,
+    plates: Plates,
+    cp: CouplingParams,
+    grid: wp.uint64,
+    soil_grid: wp.uint64,
+    walls: Walls,
+    x: wp.array(dtype=wp.vec3),
+    h: wp.array(dtype=float),
+    xs: wp.array(dtype=wp.vec3),
+    hs: wp.array(dtype=float),
+    n_out: wp.array(dtype=float),
+    grad_n_out: wp.array(dtype=wp.vec3),
+):
+    """Porosity and its gradient at each water particle from the soil layer:
+
+        n_a = 1 - sum_s v_s W_as - sum_w V_w (1 - n_w) W_aw,   grad n_a = - sum (same) grad_a W
+
+    (walls.porosity = n_w from soil_wall_porosity), floored at n_min. n = 1 away from soil.
+    """
+    tid = wp.tid()
+    i = wp.hash_grid_point_id(grid, tid)
+    xi = x[i]
+    hi = h[i]
+    phi = float(0.0)
+    grad = wp.vec3(0.0)
+    for img in range(space.image_count):
+        shift = image_shift(space, xi, img)
+        if not image_valid(shift):
+            continue
+        q = xi + shift
+        for s in wp.hash_grid_query(soil_grid, q, space.radius):
+            d = q - xs[s]
+            r2 = wp.dot(d, d)
+            hab = 0.5 * (hi + hs[s])
+            if not cross_in_reach(plates, q, xs[s], r2, hab):
+                continue
+            r = wp.sqrt(r2)
+            phi += cp.solid_volume * cubic_w(r, hab, space.norm, space.dim)
+            grad += (cp.solid_volume * cubic_f(r, hab, space.norm, space.dim)) * d
+        if walls_near(walls, q):
+            for w in wp.hash_grid_query(walls.grid, q, space.radius):
+                sol = 1.0 - walls.porosity[w]
+                if sol <= 0.0:
+                    continue
+                d = q - walls.position[w]
+                r2 = wp.dot(d, d)
+                hab = 0.5 * (hi + cp.h0)
+                if r2 >= 4.0 * hab * hab or not plate_side_sees(plates, walls.side[w], xi):
+                    continue
+                r = wp.sqrt(r2)
+                phi += walls.volume * sol * cubic_w(r, hab, space.norm, space.dim)
+                grad += (walls.volume * sol * cubic_f(r, hab, space.norm, space.dim)) * d
+    n_out[i] = wp.max(1.0 - phi, cp.n_min)
+    grad_n_out[i] = -grad
+
+
+@wp.kernel
+def soil_coupling(
+    space: Space,
+    plates: Plates,
+    cp: CouplingParams,
+    grid: wp.uint64,
+    water_grid: wp.uint64,
+    water_walls: Walls,
+    dt_arr: wp.array(dtype=wp.float32),
+    xs: wp.array(dtype=wp.vec3),
+    vs: wp.array(dtype=wp.vec3),
+    rhos: wp.array(dtype=float),
+    hs: wp.array(dtype=float),
+    x: wp.array(dtype=wp.vec3),
+    v: wp.array(dtype=wp.vec3),
+    rho: wp.array(dtype=float),
+    p: wp.array(dtype=float),
+    h: wp.array(dtype=float),
+    mass: wp.array(dtype=float),
+    n: wp.array(dtype=float),
+    acc: wp.array(dtype=wp.vec3),
+    acc_s: wp.array(dtype=wp.vec3),
+    drag_out: wp.array(dtype=wp.vec3),
+):
+    """Pore pressure and drag on each soil particle s from the water layer:
+
+        buoyancy:  A_s += (1/m_s) [sum_a V_a p_a v_s grad_a W_as + sum_w V_w p_w v_s grad_w W_ws]
+        drag:      D_s  = (1/rho_s) sum_a m_a chi_a W_as (v_a - v_s + dt (A_a - A_s))
+
+    (water wall ghosts w carry the pore pressure p_w = P_w/n_w). A_s (in acc_s,
+    updated in place) is the soil's acceleration without drag, A_a the water's.
+    The drag goes to drag_out and is added after water_drag has read A_s.
+    """
+    tid = wp.tid()
+    i = wp.hash_grid_point_id(grid, tid)
+    xi = xs[i]
+    hi = hs[i]
+    dt = float(dt_arr[0])
+    buoy = wp.vec3(0.0)
+    s0 = float(0.0)
+    s1 = wp.vec3(0.0)
+    for img in range(space.image_count):
+        shift = image_shift(space, xi, img)
+        if not image_valid(shift):
+            continue
+        q = xi + shift
+        for a in wp.hash_grid_query(water_grid, q, space.radius):
+            d = q - x[a]  # x_s - x_a
+            r2 = wp.dot(d, d)
+            hab = 0.5 * (hi + h[a])
+            if not cross_in_reach(plates, q, x[a], r2, hab):
+                continue
+            r = wp.sqrt(r2)
+            ma = mass[a]
+            buoy -= ((ma / rho[a]) * p[a] * cp.solid_volume * cubic_f(r, hab, space.norm, space.dim)) * d
+            c = ma * drag_chi(cp, n[a], dt) * cubic_w(r, hab, space.norm, space.dim)
+            s0 += c
+            s1 += c * (v[a] + dt * acc[a])
+        if walls_near(water_walls, q):
+            for w in wp.hash_grid_query(water_walls.grid, q, space.radius):
+                d = q - water_walls.position[w]
+                r2 = wp.dot(d, d)
+                hab = 0.5 * (hi + cp.h0)
+                if r2 >= 4.0 * hab * hab or not plate_side_sees(plates, water_walls.side[w], xi):
+                    continue
+                pw = water_walls.pressure[w] / water_walls.porosity[w]
+                r = wp.sqrt(r2)
+                buoy -= (water_walls.volume * pw * cp.solid_volume * cubic_f(r, hab, space.norm, space.dim)) * d
+    As = acc_s[i] + buoy * (1.0 / cp.soil_mass)
+    acc_s[i] = As
+    drag_out[i] = (s1 - s0 * (vs[i] + dt * As)) * (1.0 / rhos[i])
+
+
+@wp.kernel
+def water_drag(
+    space: Space,
+    plates: Plates,
+    cp: CouplingParams,
+    grid: wp.uint64,
+    soil_grid: wp.uint64,
+    walls: Walls,
+    dt_arr: wp.array(dtype=wp.float32),
+    x: wp.array(dtype=wp.vec3),
+    v: wp.array(dtype=wp.vec3),
+    h: wp.array(dtype=float),
+    n: wp.array(dtype=float),
+    xs: wp.array(dtype=wp.vec3),
+    vs: wp.array(dtype=wp.vec3),
+    rhos: wp.array(dtype=float),
+    hs: wp.array(dtype=float),
+    acc_s: wp.array(dtype=wp.vec3),
+    acc: wp.array(dtype=wp.vec3),
+):
+    """Drag on each water particle a from the soil (the reaction of soil_coupling's):
+
+        A_a += -chi_a [sum_s V_s W_as (v_a - v_s + dt (A_a - A_s)) + sum_w V_w W_aw (v_a - u_w + dt A_a)]
+
+    over soil particles and the wall particles that stand for soil (n_w < 1; their
+    soil does not move), so that the drag stays whole next to a wall; updated in place.
+    """
+    tid = wp.tid()
+    i = wp.hash_grid_point_id(grid, tid)
+    xi = x[i]
+    hi = h[i]
+    dt = float(dt_arr[0])
+    ai = acc[i]
+    ui = v[i] + dt * ai
+    s = wp.vec3(0.0)
+    for img in range(space.image_count):
+        shift = image_shift(space, xi, img)
+        if not image_valid(shift):
+            continue
+        q = xi + shift
+        for b in wp.hash_grid_query(soil_grid, q, space.radius):
+            d = q - xs[b]
+            r2 = wp.dot(d, d)
+            hab = 0.5 * (hi + hs[b])
+            if not cross_in_reach(plates, q, xs[b], r2, hab):
+                continue
+            wgt = (cp.soil_mass / rhos[b]) * cubic_w(wp.sqrt(r2), hab, space.norm, space.dim)
+            s += wgt * (ui - vs[b] - dt * acc_s[b])
+        if walls_near(walls, q):
+            for w in wp.hash_grid_query(walls.grid, q, space.radius):
+                if walls.porosity[w] >= 1.0:
+                    continue
+                d = q - walls.position[w]
+                r2 = wp.dot(d, d)
+                hab = 0.5 * (hi + cp.h0)
+                if r2 >= 4.0 * hab * hab or not plate_side_sees(plates, walls.side[w], xi):
+                    continue
+                s += (walls.volume * cubic_w(wp.sqrt(r2), hab, space.norm, space.dim)) * (ui - walls.velocity[w])
+    acc[i] = ai - drag_chi(cp, n[i], dt) * s
+
+
+@wp.kernel
+def add_drag(drag: wp.array(dtype=wp.vec3), acc: wp.array(dtype=wp.vec3)):
+    """acc += drag (after water_drag has read the soil's acceleration without it)."""
+    i = wp.tid()
+    acc[i] = acc[i] + drag[i]
+
+
+@wp.kernel
+def scale_by_porosity(n: wp.array(dtype=float), mass: wp.array(dtype=float), rho: wp.array(dtype=float)):
+    """m *= n, rho *= n: a water particle in soil holds the pore water of its volume."""
+    i = wp.tid()
+    mass[i] = mass[i] * n[i]
+    rho[i] = rho[i] * n[i]

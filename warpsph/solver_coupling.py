@@ -1,0 +1,86 @@
+"""Driver of the soil-water coupling passes (kernels_coupling; METHOD.md section 4).
+
+The solver calls :meth:`Coupling.porosity` after the neighbour grids are built
+(the water's pore pressure needs n), and :meth:`Coupling.forces` after both
+layers' momentum passes (the implicit drag needs their accelerations).
+"""
+
+from __future__ import annotations
+
+import warp as wp
+
+from . import kernels_coupling as kcp
+from .model import Model, State
+
+
+class Coupling:
+    """Couples one water layer with one soil layer.
+
+    Args:
+        model: the model.
+        water, soil: the two layers' solvers (``WaterLayerSolver``, ``SoilLayerSolver``).
+    """
+
+    N_MIN = 0.05  # floor on the porosity at a water particle
+
+    def __init__(self, model: Model, water, soil):
+        self.model = model
+        self.water = water
+        self.soil = soil
+        mat = soil.layer.material
+        n0 = mat.porosity
+        rho_s0 = mat.particle_density
+        cp = kcp.CouplingParams()
+        cp.solid_volume = (1.0 - n0) * soil.layer.particle_mass / rho_s0
+        cp.soil_mass = soil.layer.particle_mass
+        cp.rho_w = water.layer.material.density
+        cp.rho_g = rho_s0 / (1.0 - n0)
+        cp.k = mat.permeability
+        cp.g = kcp.G_STANDARD
+        cp.rigid = int(mat.law == "rigid")
+        cp.n_min = self.N_MIN
+        cp.h0 = soil.layer.smoothing_length
+        self.params = cp
+
+    def porosity(self, so: State):
+        """n_w at the walls, then n and grad n at the water particles."""
+        m = self.model
+        w, s = so.layers[self.water.name], so.layers[self.soil.name]
+        if m.walls.count:
+            wp.launch(kcp.soil_wall_porosity, dim=m.walls.count, device=m.device,
+                      inputs=[m.space, m.plates, self.params, self.soil.grid.id, m.walls.position, m.walls.side,
+                              s.particle_position, s.particle_density, s.particle_h],
+                      outputs=[w.wall_porosity])
+        wp.launch(kcp.water_porosity, dim=self.water.layer.count, device=m.device,
+                  inputs=[m.space, m.plates, self.params, self.water.grid.id, self.soil.grid.id, self.water.walls(w),
+                          w.particle_position, w.particle_h, s.particle_position, s.particle_h],
+                  outputs=[w.particle_porosity, w.particle_porosity_grad])
+
+    def apply_initial_porosity(self, so: State):
+        """Water particles in soil carry the pore water only: m = n m0, rho = n rho (once, at t = 0)."""
+        w = so.layers[self.water.name]
+        wp.launch(kcp.scale_by_porosity, dim=self.water.layer.count, device=self.model.device,
+                  inputs=[w.particle_porosity], outputs=[w.particle_mass, w.particle_density])
+
+    def forces(self, so: State, dt: wp.array):
+        """Buoyancy and drag on the soil, drag on the water (after both momentum passes)."""
+        m = self.model
+        w, s = so.layers[self.water.name], so.layers[self.soil.name]
+        rigid = self.params.rigid != 0
+        if not rigid:
+            wp.launch(kcp.soil_coupling, dim=self.soil.layer.count, device=m.device,
+                      inputs=[m.space, m.plates, self.params, self.soil.grid.id, self.water.grid.id,
+                              self.water.walls(w), dt, s.particle_position, s.particle_velocity,
+                              s.particle_density, s.particle_h, w.particle_position, w.particle_velocity,
+                              w.particle_density, w.particle_pressure, w.particle_h, w.particle_mass,
+                              w.particle_porosity, w.particle_acceleration],
+                      outputs=[s.particle_acceleration, s.particle_drag])
+        wp.launch(kcp.water_drag, dim=self.water.layer.count, device=m.device,
+                  inputs=[m.space, m.plates, self.params, self.water.grid.id, self.soil.grid.id, self.water.walls(w),
+                          dt, w.particle_position, w.particle_velocity, w.particle_h, w.particle_porosity,
+                          s.particle_position, s.particle_velocity, s.particle_density, s.particle_h,
+                          s.particle_acceleration],
+                  outputs=[w.particle_acceleration])
+        if not rigid:
+            wp.launch(kcp.add_drag, dim=self.soil.layer.count, device=m.device,
+                      inputs=[s.particle_drag], outputs=[s.particle_acceleration])
