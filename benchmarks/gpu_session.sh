@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # One GPU session after warp's two parts are staged (see ../shared/docs/GPU.md):
-#   bash benchmarks/gpu_session.sh [tests|throughput|validation ...]
+#   bash benchmarks/gpu_session.sh [tests|throughput|validation|coupling|throughput-coupled ...]
 # Writes logs and JSON under $OUT.
 set -uo pipefail
 export PYTHONPATH=$HOME/warp-site:/tmp/site:$PWD
@@ -22,5 +22,11 @@ for what in ${@:-tests throughput validation}; do
     validation)
       timeout ${VAL_TIMEOUT:-400} python3 benchmarks/validation.py --device cuda:0 --large --out "$OUT" --cases ${VAL_CASES:-still-water poiseuille hydrostatic dam-break} 2>"$OUT/validation.err" \
         | tee "$OUT/validation.md" ;;
+    coupling)
+      timeout ${CPL_TIMEOUT:-300} python3 benchmarks/coupling_validation.py --device cuda:0 --out "$OUT" \
+        2>"$OUT/coupling.err" | tee "$OUT/coupling.md" ;;
+    throughput-coupled)
+      timeout ${THR_TIMEOUT:-300} python3 benchmarks/throughput.py --case coupled --device cuda:0 --sizes ${THR_SIZES:-1e6} \
+        --json "$OUT/throughput_coupled.json" 2>"$OUT/throughput_coupled.err" | tee "$OUT/throughput_coupled.md" ;;
   esac
 done

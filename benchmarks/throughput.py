@@ -43,6 +43,21 @@ def collapse_scene(n_soil: float):
     return sc
 
 
+def submerged_scene(n_total: float):
+    """The built-in submerged soil (0.2 m water over 0.1 m sand, dx = 1.25 mm) widened to ~n_total
+    particles of both layers (240 per column of width dx)."""
+    sc = warpsph.builtin_scene("submerged-soil")
+    dx = 0.00125
+    width = round(n_total / 240.0) * dx
+    sc.solver.dx = dx
+    sc.domain.hi[0] = width
+    for blk in sc.block:
+        blk.hi[0] = width
+    sc.wall[0].hi[0] = width
+    sc.soil.damping = 0.0
+    return sc
+
+
 def timed(device, fn, steps, repeat):
     out = []
     for _ in range(repeat):
@@ -56,7 +71,7 @@ def timed(device, fn, steps, repeat):
 
 
 def measure(n_fluid, device, steps, repeat, case="water"):
-    sc = dam_break_scene(n_fluid) if case == "water" else collapse_scene(n_fluid)
+    sc = {"water": dam_break_scene, "soil": collapse_scene, "coupled": submerged_scene}[case](n_fluid)
     t_build = time.perf_counter()
     sim = Simulation(sc, device, graph=True)
     t_build = time.perf_counter() - t_build
@@ -66,7 +81,7 @@ def measure(n_fluid, device, steps, repeat, case="water"):
         sim._one_step()
     sim.solver.reorder(st)
     wp.synchronize_device(device)
-    n = sim.model.layers["water" if case == "water" else "soil"].count
+    n = sim.model.particle_count
     nw = sim.model.walls.count
     step = timed(device, sim._one_step, steps, repeat)
 
@@ -79,6 +94,13 @@ def measure(n_fluid, device, steps, repeat, case="water"):
         "momentum": lambda: lay.momentum(st),
         "kick": lambda: lay.kick(st, sim.solver.stats, st.dt),
     }
+    cpl = sim.solver.coupling
+    if cpl is not None:  # per particle of both layers
+        soil = sim.solver.layers[1]
+        passes.update({"soil_density+stress": lambda: soil.density(st, st.dt),
+                       "soil_momentum": lambda: soil.momentum(st),
+                       "porosity": lambda: cpl.porosity(st),
+                       "coupling": lambda: cpl.forces(st, st.dt)})
     res = {"particles": n, "walls": nw, "dx": sc.solver.dx, "build_s": t_build, "step_ms": step * 1e3,
            "particle_steps_per_s": n / step, "ns_per_particle_step": step / n * 1e9, "passes_ns_per_particle": {}}
     zero = wp.zeros(1, dtype=wp.float32, device=device)
@@ -102,8 +124,9 @@ def main(argv=None):
     ap.add_argument("--steps", type=int, default=50)
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--json", default=None)
-    ap.add_argument("--case", default="water", choices=("water", "soil"),
-                    help="water: dam break; soil: column collapse (stress update + momentum)")
+    ap.add_argument("--case", default="water", choices=("water", "soil", "coupled"),
+                    help="water: dam break; soil: column collapse (stress update + momentum); "
+                         "coupled: submerged soil (water + soil layers, porosity and drag passes)")
     args = ap.parse_args(argv)
     wp.config.log_level = wp.LOG_WARNING
     wp.init()
@@ -118,8 +141,13 @@ def main(argv=None):
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(rows, fh, indent=1)
-    title = "water step, 2-D dam break" if args.case == "water" else "soil step, 2-D column collapse"
+    title = {"water": "water step, 2-D dam break", "soil": "soil step, 2-D column collapse",
+             "coupled": "coupled water + soil step, 2-D submerged soil (particles of both layers)"}[args.case]
     print(f"\n{title}, fp32, {name}")
+    if args.case == "coupled":
+        for r in rows:
+            print("passes ns per particle (of both layers):", json.dumps({k: round(v, 3) for k, v in
+                                                                       r["passes_ns_per_particle"].items()}))
     print("| particles | walls | ms/step | ns/particle-step | particle-steps/s | momentum ns/p | density (+stress) ns/p "
           "| grid build ns/p | reorder ms |")
     print("|---|---|---|---|---|---|---|---|---|")

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import warpsph
+from warpsph import analysis as A
 from warpsph.builder import ModelBuilder
 from warpsph.config import MaterialSoil, MaterialWater, SolverConfig
 from warpsph.simulation import Simulation
@@ -80,18 +81,10 @@ def test_submerged_soil_at_rest(device):
     sim = Simulation(sc, device)
     sim.advance_to(sc.solver.t_end)
     fr = sim.frame()
-    w, s = fr.layers["water"], fr.layers["soil"]
-    y = w["position"][:, 1]
-    deep = y < 0.2 - 3 * sc.solver.dx  # away from the free surface
-    p_ref = 1000.0 * G * (0.2 - y)
-    err_p = np.sqrt(np.mean((w["pressure"][deep] - p_ref[deep]) ** 2)) / (1000.0 * G * 0.2)
-    soil = sc.soil
-    gamma_b = (soil.specific_gravity - 1.0) / (1.0 + soil.void_ratio) * 1000.0 * G
-    ys = s["position"][:, 1]
-    inner = ys < 0.1 - 2 * sc.solver.dx
-    sv_ref = -gamma_b * (0.1 - ys)
-    err_s = np.sqrt(np.mean((s["stress"][inner, 4] - sv_ref[inner]) ** 2)) / (gamma_b * 0.1)
+    err = A.submerged_errors(fr, sc, water_top=0.2, soil_top=0.1)
+    err_p, err_s = err["pore_pressure"], err["effective_stress"]
     assert err_p < 0.02 and err_s < 0.03, (err_p, err_s)
-    assert np.abs(s["displacement"]).max() < 0.05 * sc.solver.dx
+    assert err["max_displacement"] < 0.05 * sc.solver.dx
+    w = fr.layers["water"]
     in_soil = w["porosity"] < 0.5
-    np.testing.assert_allclose(np.median(w["porosity"][in_soil]), soil.porosity, rtol=2e-3)
+    np.testing.assert_allclose(np.median(w["porosity"][in_soil]), sc.soil.porosity, rtol=2e-3)

@@ -101,3 +101,29 @@ def failure_line(initial_position, speed, dx: float, fraction: float = 0.1, top:
     sel = pts[:, 1] > 0.1 * ymax
     slope, icpt = np.polyfit(pts[sel, 0], pts[sel, 1], 1)
     return float(np.degrees(np.arctan(abs(slope)))), float((ymax - icpt) / slope), pts
+
+
+def submerged_errors(frame, scene, water_top: float, soil_top: float, g: float = 9.81) -> dict:
+    """Profile errors of submerged soil at rest (VALIDATION.md case 7).
+
+    Pore pressure p = rho_w g (water_top - y) over the water particles more than
+    3 dx below the free surface; effective vertical stress sigma'_yy = -gamma' (soil_top - y),
+    gamma' = (G_s - 1)/(1 + e) rho_w g, over soil particles more than 2 dx below the
+    soil surface (tension-positive). RMS errors relative to rho_w g water_top and
+    gamma' soil_top.
+    """
+    dx = scene.solver.dx
+    rho_w = scene.water.density
+    w, s = frame.layers["water"], frame.layers["soil"]
+    y = w["position"][:, 1]
+    deep = y < water_top - 3 * dx
+    p_ref = rho_w * g * (water_top - y)
+    err_p = np.sqrt(np.mean((w["pressure"][deep] - p_ref[deep]) ** 2)) / (rho_w * g * water_top)
+    soil = scene.soil
+    gamma_b = (soil.specific_gravity - 1.0) / (1.0 + soil.void_ratio) * rho_w * g
+    ys = s["position"][:, 1]
+    inner = ys < soil_top - 2 * dx
+    sv_ref = -gamma_b * (soil_top - ys)
+    err_s = np.sqrt(np.mean((s["stress"][inner, 4] - sv_ref[inner]) ** 2)) / (gamma_b * soil_top)
+    return {"pore_pressure": float(err_p), "effective_stress": float(err_s),
+            "max_displacement": float(np.abs(s["displacement"]).max())}
