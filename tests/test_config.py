@@ -21,8 +21,8 @@ from warpsph import ConfigError, builtin_names, builtin_scene, load_scene, scene
 from warpsph.config import Scene, scene_from_dict
 from warpsph.scenes import builtin_text
 
-BUILTIN = ["column-collapse", "dam-break", "darcy-column", "geostatic", "hydrostatic", "poiseuille", "still-water",
-           "submerged-soil"]
+BUILTIN = ["column-collapse", "dam-break", "darcy-column", "geostatic", "hydrostatic", "poiseuille",
+           "sheet-pile-seepage", "still-water", "submerged-soil"]
 
 
 def hydrostatic_dict() -> dict:

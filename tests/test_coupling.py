@@ -88,3 +88,31 @@ def test_submerged_soil_at_rest(device):
     w = fr.layers["water"]
     in_soil = w["porosity"] < 0.5
     np.testing.assert_allclose(np.median(w["porosity"][in_soil]), sc.soil.porosity, rtol=2e-3)
+
+
+def test_sheet_pile_seepage_head_field(device):
+    """Case 11: seepage under a sheet pile through a rigid sand, head field against the
+    independent Laplace solution of the same geometry (warpsph.seepage). The head is
+    normalised by the reservoirs' measured heads, phi = (h - h_d)/(h_u - h_d) with
+    h = p/(rho_w g) + y. Measured at dx = 5 mm (D/dx = 15): RMS of phi - phi_ref over the
+    pore water 1.75 % at t = 0.3 s, 1.6 % at 0.4 s (3.4 % at dx = 10 mm), tip head 0.500
+    against 0.501 at 0.3 s (0.487 at 0.4 s). Bounds: RMS 3 %, tip head within 0.05."""
+    from warpsph import seepage
+
+    sc = warpsph.builtin_scene("sheet-pile-seepage")
+    sim = Simulation(sc, device)
+    sim.advance_to(0.3)
+    f = sim.frame().layers["water"]
+    x, y = f["position"][:, 0], f["position"][:, 1]
+    head = f["pressure"] / (1000.0 * G) + y
+    up = (x < 0.18) & (y > 0.17) & (y < 0.22)  # free water upstream
+    dn = (x > 0.22) & (y > 0.152) & (y < 0.16)  # free water downstream
+    hu, hd = np.median(head[up]), np.median(head[dn])
+    assert abs((hu - hd) - 0.08) < 0.004  # the levels barely moved: ~ 0.08 m apart
+    ref = seepage.solve_sheet_pile(0.4, 0.15, 0.2025, 0.075, H=1.0, dx=0.0025)
+    phi = (head - hd) / (hu - hd)
+    pores = (y < 0.14) & (np.abs(x - 0.2025) > sc.solver.dx)
+    rms = float(np.sqrt(np.mean((phi[pores] - ref.head_at(x[pores], y[pores])) ** 2)))
+    tip = (np.abs(x - 0.2025) < 1.6 * sc.solver.dx) & (y < 0.075) & (y > 0.075 - 1.6 * sc.solver.dx)
+    assert rms < 0.03, rms
+    assert abs(phi[tip].mean() - ref.tip_head) < 0.05, (phi[tip].mean(), ref.tip_head)
