@@ -230,6 +230,39 @@ class WallConfig:
 
 
 @dataclass(kw_only=True)
+class ReservoirConfig:
+    """Head-controlled reservoirs (2-D): water rising above ``level`` over the downstream
+    x-range is moved to the upstream surface every ``every`` steps, holding the head
+    difference; a ``level_end`` below ``level`` lowers the downstream level linearly
+    over ``ramp_time``, which raises the head difference (warpsph.reservoir)."""
+
+    upstream: list[float] = param(doc="x-range [x0, x1] of the upstream reservoir (water is put here)", unit="m",
+                                  length=(2, 2))
+    downstream: list[float] = param(doc="x-range [x0, x1] of the downstream reservoir (water is taken here)",
+                                    unit="m", length=(2, 2))
+    level: float = param(doc="downstream water level held at t = 0", unit="m")
+    level_end: float | None = param(None, doc="downstream level at t = ramp_time (None = level: no ramp)",
+                                    unit="m")
+    ramp_time: float = param(0.0, doc="duration of the level ramp (0 = none)", unit="s", ge=0.0)
+    every: int = param(10, doc="steps between transfers", ge=1, le=100000)
+
+    def validate(self, path):
+        for name in ("upstream", "downstream"):
+            lo, hi = getattr(self, name)
+            if not hi > lo:
+                raise ConfigError(f"{path}.{name} = {[lo, hi]}: the second entry must be > the first")
+        (a0, a1), (b0, b1) = self.upstream, self.downstream
+        if a0 < b1 and b0 < a1:
+            raise ConfigError(f"{path}.upstream = {self.upstream} and downstream = {self.downstream}: must not "
+                              "overlap")
+        if self.level_end is not None and self.level_end > self.level:
+            raise ConfigError(f"{path}.level_end = {self.level_end}: must be <= level = {self.level} [m] (the "
+                              "ramp lowers the downstream level)")
+        if self.level_end is not None and self.level_end != self.level and self.ramp_time <= 0.0:
+            raise ConfigError(f"{path}.ramp_time = {self.ramp_time}: must be > 0 when level_end differs from level")
+
+
+@dataclass(kw_only=True)
 class OutputConfig:
     """What the run writes."""
 
@@ -247,6 +280,7 @@ class Scene:
     solver: SolverConfig
     water: MaterialWater | None = None
     soil: MaterialSoil | None = None
+    reservoir: ReservoirConfig | None = None
     output: OutputConfig = param(default_factory=OutputConfig)
     block: list[BlockConfig] = param(default_factory=list)
     wall: list[WallConfig] = param(default_factory=list)
@@ -273,6 +307,16 @@ class Scene:
                 raise ConfigError(f"wall[{i}].kind = 'polyline': only in 2-D scenes")
         if not self.block:
             raise ConfigError("block: the scene has no particle blocks")
+        if self.reservoir is not None:
+            if d != 2:
+                raise ConfigError("reservoir: only in 2-D scenes")
+            if self.water is None:
+                raise ConfigError("reservoir: the scene has no [water] table")
+            for name in ("upstream", "downstream"):
+                lo, hi = getattr(self.reservoir, name)
+                if lo < self.domain.lo[0] or hi > self.domain.hi[0]:
+                    raise ConfigError(f"reservoir.{name} = {[lo, hi]}: must lie inside the domain's x-range "
+                                      f"[{self.domain.lo[0]}, {self.domain.hi[0]}]")
         ext = min(b - a for a, b in zip(self.domain.lo, self.domain.hi))
         radius = 2.0 * self.solver.h_factor * self.solver.dx * (1.05 if self.solver.variable_h else 1.0)
         for k in range(d):

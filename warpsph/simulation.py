@@ -101,6 +101,11 @@ class Simulation:
         self._check_fixed_dt()
         self.use_graph = wp.get_device(self.device).is_cuda if graph is None else graph
         self._graph = None
+        self.reservoirs = None
+        if scene.reservoir is not None:
+            from .reservoir import Reservoirs  # noqa: PLC0415
+
+            self.reservoirs = Reservoirs(self.model, scene.reservoir)
 
     def _check_fixed_dt(self):
         cfg = self.scene.solver
@@ -175,9 +180,12 @@ class Simulation:
             if dt <= 0.0 or t_target - t <= 1e-6 * dt:
                 break
             n = int(min(max(1, math.ceil((t_target - t) / dt)), BATCH_MAX))
+            res = self.reservoirs
             for _ in range(n):
                 if every and st.step % every == 0:
                     self.solver.reorder(st)
+                if res is not None and st.step % res.config.every == 0:
+                    res.transfer(st)
                 self._one_step()
                 if max_steps and st.step >= max_steps:
                     break

@@ -1,0 +1,58 @@
+"""Head-controlled reservoirs (warpsph.reservoir): the downstream level is held, the moved
+water lands on the upstream surface, the ledger is exact."""
+
+import tomllib
+
+import numpy as np
+import pytest
+
+import warpsph
+from warpsph import ConfigError
+from warpsph.config import ReservoirConfig, scene_from_dict, scene_to_toml
+from warpsph.simulation import Simulation
+
+
+def test_level_ramp_moves_water_upstream(device):
+    """The rigid-sand sheet-pile tank at dx = 1 cm with the downstream level lowered from
+    0.17 m to 0.15 m over 0.2 s: every free-water particle above the level moves to the
+    upstream surface. Checked: the particle count and mass are unchanged, the moved mass
+    equals the mass of the particles found moved (positions compared), no free water stays
+    above the level downstream, and the upstream surface rose by the moved volume over
+    the upstream width (within one row, dx)."""
+    sc = warpsph.builtin_scene("sheet-pile-seepage")
+    sc.solver.dx = 0.01
+    sc.reservoir = ReservoirConfig(upstream=[0.0, 0.1975], downstream=[0.2075, 0.4], level=0.17,
+                                   level_end=0.15, ramp_time=0.2, every=5)
+    sim = Simulation(sc, device)
+    f0 = sim.frame().layers["water"]
+    sim.advance_to(0.25)
+    f = sim.frame().layers["water"]
+    assert len(f["id"]) == len(f0["id"])
+    np.testing.assert_allclose(f["mass"].sum(), f0["mass"].sum(), rtol=1e-6)
+    x0, x = f0["position"], f["position"]
+    jumped = (x0[:, 0] > 0.2075) & (x[:, 0] < 0.1975)  # went from downstream to upstream
+    moved = sim.reservoirs.moved_mass()
+    assert jumped.sum() >= 10
+    np.testing.assert_allclose(moved, f0["mass"][jumped].sum(), rtol=1e-6)
+    down = (x[:, 0] > 0.2075) & (f["porosity"] >= 0.99)
+    assert not (x[down, 1] > 0.15 + 0.5 * sc.solver.dx).any()
+    rise = x[x[:, 0] < 0.1975, 1].max() - x0[x0[:, 0] < 0.1975, 1].max()
+    expected = moved / sc.water.density / 0.1975
+    assert abs(rise - expected) <= sc.solver.dx, (rise, expected)
+
+
+@pytest.mark.parametrize("bad, field", [
+    (dict(upstream=[0.2, 0.1]), "reservoir.upstream"),
+    (dict(downstream=[0.1, 0.3]), "reservoir.upstream"),  # overlaps
+    (dict(level_end=0.3), "reservoir.level_end"),
+    (dict(level_end=0.1, ramp_time=0.0), "reservoir.ramp_time"),
+    (dict(downstream=[0.25, 0.5]), "reservoir.downstream"),  # outside the domain
+])
+def test_bad_reservoir_names_the_field(bad, field):
+    sc = warpsph.builtin_scene("sheet-pile-seepage")
+    args = dict(upstream=[0.0, 0.1975], downstream=[0.2075, 0.4], level=0.17)
+    args.update(bad)
+    d = tomllib.loads(scene_to_toml(sc))  # validate through the scene, as a TOML file would
+    d["reservoir"] = args
+    with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
+        scene_from_dict(d)

@@ -1,0 +1,88 @@
+"""Warp kernels of the head-controlled reservoirs (warpsph.reservoir).
+
+Water that rises above the prescribed level over the downstream reservoir is
+taken off its surface and put back on the upstream reservoir's surface: a
+closed loop with a fixed particle count, so the mass ledger is exact (the
+moved mass is counted on the device).
+"""
+
+from __future__ import annotations
+
+import warp as wp
+
+wp.set_module_options({"enable_backward": False})
+
+FREE_WATER = wp.constant(0.99)
+"""Porosity above which a water particle counts as free water (not pore water)."""
+
+
+@wp.struct
+class ReservoirParams:
+    """Where water is taken from and put to, and the level schedule."""
+
+    up_lo: float  # upstream reservoir x-range [m]
+    up_hi: float
+    down_lo: float  # downstream reservoir x-range [m]
+    down_hi: float
+    level: float  # downstream level at t = 0 [m]
+    level_end: float  # downstream level at t >= ramp_time [m]
+    ramp_time: float  # [s]; 0 = constant level
+    dx: float
+    columns: int  # lattice columns across the upstream reservoir
+    rho0: float  # free-water density [kg/m^3]
+    axis: int  # vertical axis (against gravity): 1 in 2-D, 2 in 3-D is not supported yet
+
+
+@wp.func
+def downstream_level(res: ReservoirParams, t: float) -> float:
+    """level + (level_end - level) min(t/ramp_time, 1)."""
+    s = float(1.0)
+    if res.ramp_time > 0.0:
+        s = wp.min(t / res.ramp_time, 1.0)
+    return res.level + (res.level_end - res.level) * s
+
+
+@wp.kernel
+def reservoir_top(res: ReservoirParams, x: wp.array(dtype=wp.vec3), n: wp.array(dtype=float),
+                  top: wp.array(dtype=float)):
+    """top[0] = highest free-water particle (n >= FREE_WATER) over the upstream reservoir."""
+    i = wp.tid()
+    p = x[i]
+    if p[0] >= res.up_lo and p[0] < res.up_hi and n[i] >= FREE_WATER:
+        wp.atomic_max(top, 0, p[1])
+
+
+@wp.kernel
+def reservoir_transfer(
+    res: ReservoirParams,
+    time: wp.array(dtype=wp.float64),
+    top: wp.array(dtype=float),
+    n: wp.array(dtype=float),
+    mass: wp.array(dtype=float),
+    counter: wp.array(dtype=wp.int32),
+    x: wp.array(dtype=wp.vec3),
+    v: wp.array(dtype=wp.vec3),
+    rho: wp.array(dtype=float),
+    p: wp.array(dtype=float),
+    acc: wp.array(dtype=wp.vec3),
+    moved: wp.array(dtype=wp.float64),
+):
+    """Free water above the downstream level goes to the next free lattice slot one
+    dx above the upstream surface (rows of ``columns`` slots), at rest, at the
+    free-surface density rho0 and p = 0. moved[0] += its mass."""
+    i = wp.tid()
+    xi = x[i]
+    lvl = downstream_level(res, float(time[0]))
+    if xi[0] < res.down_lo or xi[0] >= res.down_hi or xi[1] <= lvl or n[i] < FREE_WATER:
+        return
+    slot = wp.atomic_add(counter, 0, 1)
+    col = slot % res.columns
+    row = slot // res.columns
+    xi[0] = res.up_lo + (float(col) + 0.5) * res.dx
+    xi[1] = top[0] + float(row + 1) * res.dx
+    x[i] = xi
+    v[i] = wp.vec3(0.0)
+    acc[i] = wp.vec3(0.0)
+    rho[i] = res.rho0
+    p[i] = 0.0
+    wp.atomic_add(moved, 0, wp.float64(mass[i]))

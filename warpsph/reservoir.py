@@ -1,0 +1,91 @@
+"""Head-controlled reservoirs: the downstream level is held (or lowered on a ramp)
+by moving the water that rises above it back to the upstream surface.
+
+Seepage carries water from the upstream reservoir under the sheet pile into the
+downstream one; every ``every`` steps the water standing above the downstream
+level is put on the upstream surface, so both levels stay put and the head
+difference H = upstream level - downstream level holds. Lowering the downstream
+level on a ramp raises the upstream one by the same volume, so H grows
+(by 2 x the drop for reservoirs of equal width). The particle count is fixed
+and the moved mass is counted (``moved_mass``): the ledger is exact.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import warp as wp
+
+from . import kernels_reservoir as kr
+
+
+class Reservoirs:
+    """Device-side level control of one water layer (2-D).
+
+    Args:
+        model: the model; config: a ``ReservoirConfig``; water: the water layer's name.
+    """
+
+    def __init__(self, model, config, water: str = "water"):
+        if model.dim != 2:
+            raise NotImplementedError("reservoir: 2-D scenes only")
+        self.model = model
+        self.config = config
+        self.water = water
+        r = kr.ReservoirParams()
+        r.up_lo, r.up_hi = config.upstream
+        r.down_lo, r.down_hi = config.downstream
+        r.level = config.level
+        r.level_end = config.level if config.level_end is None else config.level_end
+        r.ramp_time = config.ramp_time
+        r.dx = model.dx
+        r.columns = max(1, int(math.floor((r.up_hi - r.up_lo) / model.dx + 1e-6)))
+        r.rho0 = model.layers[water].material.density
+        r.axis = 1
+        self.params = r
+        dev = model.device
+        self._top = wp.zeros(1, dtype=float, device=dev)
+        self._count = wp.zeros(1, dtype=wp.int32, device=dev)
+        self.moved = wp.zeros(1, dtype=wp.float64, device=dev)
+
+    def level(self, t: float) -> float:
+        """The downstream level at time t [m]."""
+        r = self.params
+        s = 1.0 if r.ramp_time <= 0 else min(t / r.ramp_time, 1.0)
+        return r.level + (r.level_end - r.level) * s
+
+    def transfer(self, state):
+        """Move the water above the downstream level to the upstream surface (device only)."""
+        ls = state.layers[self.water]
+        n = self.model.layers[self.water].count
+        dev = self.model.device
+        self._top.fill_(-1.0e30)
+        self._count.zero_()
+        wp.launch(kr.reservoir_top, dim=n, device=dev,
+                  inputs=[self.params, ls.particle_position, ls.particle_porosity], outputs=[self._top])
+        wp.launch(kr.reservoir_transfer, dim=n, device=dev,
+                  inputs=[self.params, state.time, self._top, ls.particle_porosity, ls.particle_mass],
+                  outputs=[self._count, ls.particle_position, ls.particle_velocity, ls.particle_density,
+                           ls.particle_pressure, ls.particle_acceleration, self.moved])
+
+    def moved_mass(self) -> float:
+        """Mass moved from the downstream to the upstream reservoir so far [kg per m of depth]."""
+        return float(self.moved.numpy()[0])
+
+
+def free_water_heads(frame, config, dx: float, rho_w: float = 1000.0, g: float = 9.81) -> tuple[float, float]:
+    """(upstream, downstream) hydraulic heads h = p/(rho_w g) + y [m]: medians over the free
+    water (porosity >= 0.99) of each reservoir's x-range, more than 2 dx below its surface
+    where the reservoir is deep enough."""
+    w = frame.layers["water"]
+    x, y = w["position"][:, 0], w["position"][:, 1]
+    free = w["porosity"] >= 0.99 if "porosity" in w else np.ones(len(x), bool)
+    head = w["pressure"] / (rho_w * g) + y
+    out = []
+    for lo, hi in (config.upstream, config.downstream):
+        sel = free & (x >= lo) & (x < hi)
+        if sel.any() and (sel & (y < y[sel].max() - 2.0 * dx)).any():
+            sel &= y < y[sel].max() - 2.0 * dx  # below the surface band, where it is deep enough
+        out.append(float(np.median(head[sel])) if sel.any() else float("nan"))
+    return out[0], out[1]
