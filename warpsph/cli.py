@@ -3,6 +3,8 @@
     warpsph list                      names and descriptions of the built-in scenes
     warpsph show NAME                 a built-in scene as TOML (copy, edit, run)
     warpsph run SCENE --out DIR       run a built-in scene or a TOML file
+    warpsph critical-head SCENE       ramp the head of a sheet-pile scene, print the critical head
+    warpsph piping --out DIR          loose against dense sand beside a sheet pile: runs, table, figures
 """
 
 from __future__ import annotations
@@ -55,6 +57,52 @@ def _cmd_run(args) -> int:
     return 0
 
 
+def _cmd_critical_head(args) -> int:
+    from .scenes import resolve_scene
+
+    scene = resolve_scene(args.scene)
+    if args.threshold is not None and not args.threshold > 0:
+        raise ConfigError(f"--threshold = {args.threshold}: must be > 0 [m]")
+    if args.frames is not None:
+        if args.frames < 1:
+            raise ConfigError(f"--frames = {args.frames}: must be >= 1")
+        scene.output.frames = args.frames
+    from .piping import critical_head, ramp_scene, reference_critical_head
+
+    ref = reference_critical_head(scene)
+    h0 = args.h_start if args.h_start is not None else 0.6 * ref
+    h1 = args.h_end if args.h_end is not None else 1.4 * ref
+    scene = ramp_scene(scene, h0, h1, args.ramp_time)
+    print(f"{scene.scene.name}: H ramps {h0:.4g} -> {h1:.4g} m over {args.ramp_time:g} s "
+          f"(Terzaghi reference {ref:.4g} m)", flush=True)
+    import warp as wp
+
+    wp.config.log_level = wp.LOG_WARNING
+
+    def show(t, h, heave):
+        if not args.quiet:
+            print(f"t = {t:8.4f} s   H = {h:.4f} m   prism heave = {heave * 1e3:8.3f} mm", flush=True)
+
+    result = critical_head(scene, device=args.device, threshold=args.threshold, progress=show)
+    print(result.text())
+    return 0
+
+
+def _cmd_piping(args) -> int:
+    import os
+    import warp as wp
+
+    from .piping import compare_piping
+
+    wp.config.log_level = wp.LOG_INFO if args.verbose else wp.LOG_WARNING
+    if args.t_end is not None and not args.t_end > 0:
+        raise ConfigError(f"--t-end = {args.t_end}: must be > 0 [s]")
+    os.makedirs(args.out, exist_ok=True)
+    report = compare_piping(args.out, device=args.device, t_end=args.t_end, progress=not args.quiet)
+    print(report)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="warpsph", description="SPH for seepage failure of soil (NVIDIA Warp).")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -76,6 +124,32 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.add_argument("--verbose", action="store_true", help="show Warp's messages (kernel compilation, devices)")
     s.set_defaults(func=_cmd_run)
+    s = sub.add_parser("critical-head", help="ramp the head difference of a sheet-pile scene and print the "
+                       "critical head with Terzaghi's reference",
+                       description="Runs the scene's reservoir ramp; onset = the heave of Terzaghi's prism "
+                                   "downstream of the pile exceeds the threshold (warpsph.piping).")
+    s.add_argument("scene", help="built-in scene name or path to a .toml scene file (with a [reservoir] ramp)")
+    s.add_argument("--device", default="cpu", help="cpu (default), cuda or cuda:N")
+    s.add_argument("--h-start", type=float, default=None, help="head difference at t = 0 [m] (default 0.6 x the "
+                   "Terzaghi reference)")
+    s.add_argument("--h-end", type=float, default=None, help="head difference at the ramp's end [m] (default 1.4 x)")
+    s.add_argument("--ramp-time", type=float, default=2.0, help="ramp duration [s] (default 2)")
+    s.add_argument("--frames", type=int, default=None, help="checks of the heave along the ramp (default: "
+                   "output.frames)")
+    s.add_argument("--threshold", type=float, default=None, help="onset heave [m] (default: dx)")
+    s.add_argument("--quiet", action="store_true", help="no per-frame lines")
+    s.set_defaults(func=_cmd_critical_head)
+    s = sub.add_parser("piping", help="the paper's result: sheet-pile-loose against sheet-pile-dense at one head",
+                       description="Runs the built-in scenes sheet-pile-loose and sheet-pile-dense (same tank, same "
+                                   "head difference), writes their HDF5 output, a table (piping.md) and figures "
+                                   "(piping.png: displacement and pore-water velocity; head_dense.png: head "
+                                   "contours against the Laplace solution).")
+    s.add_argument("--out", default="out", help="output folder (default: ./out)")
+    s.add_argument("--device", default="cpu", help="cpu (default), cuda or cuda:N")
+    s.add_argument("--t-end", type=float, default=None, help="end time [s] of both runs (default: the scenes')")
+    s.add_argument("--quiet", action="store_true", help="no progress bars")
+    s.add_argument("--verbose", action="store_true", help="show Warp's messages")
+    s.set_defaults(func=_cmd_piping)
     return p
 
 

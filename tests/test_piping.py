@@ -1,0 +1,66 @@
+"""Sheet-pile piping tools (warpsph.piping) and the piping / critical-head commands."""
+
+import math
+
+import numpy as np
+import pytest
+
+import warpsph
+from warpsph import ConfigError, cli
+from warpsph import seepage
+from warpsph.piping import PileGeometry, prism_mask, ramp_scene, reference_critical_head
+
+
+def test_geometry_and_reference_from_the_scene():
+    """The built-in piping scenes' geometry, and Terzaghi's reference on the Laplace field of
+    it: the loose and dense critical heads bracket the scenes' head difference (0.21 m), and
+    their ratio is the ratio of buoyant unit weights, (1 + 0.9)/(1 + 0.6) = 1.1875."""
+    loose, dense = warpsph.builtin_scene("sheet-pile-loose"), warpsph.builtin_scene("sheet-pile-dense")
+    g = PileGeometry.from_scene(loose)
+    assert (g.W, g.T, g.x_p, g.D) == pytest.approx((0.4, 0.15, 0.2025, 0.075))
+    hl, hd = reference_critical_head(loose), reference_critical_head(dense)
+    assert hl < 0.21 < hd
+    assert hd / hl == pytest.approx(1.9 / 1.6, rel=1e-9)
+    field = seepage.solve_sheet_pile(0.4, 0.15, 0.2025, 0.075, dx=0.0025)
+    assert hl == pytest.approx(seepage.critical_head_for_void_ratio(field, 0.075, 0.9), rel=1e-12)
+
+
+def test_prism_mask_selects_the_strip_next_to_the_downstream_face():
+    g = PileGeometry(W=0.4, T=0.15, x_p=0.2, D=0.08, thickness=0.01)
+    pts = np.array([[0.206, 0.148, 0], [0.244, 0.145, 0], [0.246, 0.145, 0], [0.194, 0.148, 0],
+                    [0.22, 0.13, 0]])
+    np.testing.assert_array_equal(prism_mask(pts, g, 0.005), [True, True, False, False, False])
+
+
+def test_ramp_scene_sets_levels_and_checks_range():
+    """Equal reservoir widths: the downstream level drops by half the head increase."""
+    sc = warpsph.builtin_scene("sheet-pile-loose")
+    r = ramp_scene(sc, 0.1, 0.2, 1.5)
+    wu = 0.1975
+    wd = 0.4 - 0.2075
+    assert r.reservoir.level_end == pytest.approx(0.25 - 0.1 / (1 + wd / wu))
+    assert r.block[0].hi[1] == pytest.approx(0.35) and r.solver.t_end == 1.5
+    assert sc.block[0].hi[1] == pytest.approx(0.46)  # the original is untouched
+    with pytest.raises(ConfigError, match="--h-end"):
+        ramp_scene(sc, 0.1, 0.5, 1.0)  # the downstream level would fall into the soil
+    with pytest.raises(ConfigError, match="h_start < h_end"):
+        ramp_scene(sc, 0.2, 0.1, 1.0)
+    with pytest.raises(ConfigError, match="piping needs"):
+        PileGeometry.from_scene(warpsph.builtin_scene("submerged-soil"))
+
+
+def test_piping_command_writes_table_and_figures(tmp_path, capsys):
+    """The main job end to end at a few steps (the physics runs are in benchmarks/)."""
+    assert cli.main(["piping", "--out", str(tmp_path), "--t-end", "0.002", "--quiet"]) == 0
+    for f in ("piping.md", "piping.png", "head_dense.png"):
+        assert (tmp_path / f).stat().st_size > 1000 or f == "piping.md"
+    table = (tmp_path / "piping.md").read_text()
+    assert "sheet-pile-loose" in table and "sheet-pile-dense" in table
+    assert list((tmp_path / "sheet-pile-loose").glob("*.h5"))
+
+
+def test_critical_head_command_reports_no_onset_on_a_short_ramp(capsys):
+    assert cli.main(["critical-head", "sheet-pile-loose", "--ramp-time", "0.002", "--frames", "2", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "no onset" in out and "Terzaghi" in out
+    assert cli.main(["critical-head", "submerged-soil", "--quiet"]) == 2  # not a sheet-pile scene

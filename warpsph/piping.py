@@ -1,0 +1,230 @@
+"""Sheet-pile piping: the scene's geometry, Terzaghi's reference critical head, heave
+measurement and the critical head by a slow ramp of the head difference.
+
+Onset criterion (documented for ``warpsph critical-head``): the heave of Terzaghi's
+prism — the mean upward displacement of the soil particles that start within 2 dx of
+the ground surface over the strip x_p + t/2 <= x <= x_p + t/2 + D/2 next to the
+downstream face of the pile (t the pile thickness) — exceeds ``threshold`` (default
+one particle spacing dx, well beyond the elastic heave of the scenes here, ~0.1 dx).
+The critical head is the head difference H = h_u - h_d (free-water heads of the two
+reservoirs, warpsph.reservoir.free_water_heads) at the first frame past onset.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .params import ConfigError
+
+
+@dataclass
+class PileGeometry:
+    """A sheet pile in a soil layer 0 <= x <= W, 0 <= y <= T (2-D)."""
+
+    W: float  # soil width [m]
+    T: float  # soil thickness (ground surface height) [m]
+    x_p: float  # pile mid-line [m]
+    D: float  # embedment depth [m]
+    thickness: float  # pile thickness [m]
+
+    @classmethod
+    def from_scene(cls, scene) -> "PileGeometry":
+        soil = [b for b in scene.block if b.layer == "soil"]
+        plates = [w for w in scene.wall if w.kind == "plate"]
+        if not soil or not plates or scene.dim != 2:
+            raise ConfigError(f"scene {scene.scene.name!r}: piping needs a 2-D scene with a soil block and a "
+                              "plate wall (the sheet pile)")
+        T = max(b.hi[1] for b in soil)
+        lo = min(b.lo[0] for b in soil)
+        W = max(b.hi[0] for b in soil) - lo
+        pl = plates[0]
+        tip = min(pl.p0[1], pl.p1[1])
+        if not (0.0 < tip < T):
+            raise ConfigError(f"wall plate: its tip y = {tip} must lie inside the soil (0, {T}) [m]")
+        return cls(W=W, T=T, x_p=pl.p0[0] - lo, D=T - tip, thickness=pl.thickness)
+
+
+def reference_field(geom: PileGeometry, dx: float):
+    """The Laplace head field (per unit H) of the scene's geometry, on a grid that fits it."""
+    from .seepage import solve_sheet_pile  # noqa: PLC0415
+
+    step = dx
+    for _ in range(8):  # a spacing that divides W, T, x_p and D
+        if all(abs(v / step - round(v / step)) < 1e-6 for v in (geom.W, geom.T, geom.x_p, geom.D)):
+            break
+        step /= 2.0
+    return solve_sheet_pile(geom.W, geom.T, geom.x_p, geom.D, H=1.0, dx=step)
+
+
+def reference_critical_head(scene, field=None) -> float:
+    """Terzaghi's prism method on the independent head field: H_c = gamma' D/(gamma_w h_a/H),
+    gamma'/gamma_w = (G_s - 1)/(1 + e) (VALIDATION.md case 11)."""
+    from .seepage import critical_head_for_void_ratio  # noqa: PLC0415
+
+    geom = PileGeometry.from_scene(scene)
+    field = field or reference_field(geom, scene.solver.dx / 2.0)
+    return critical_head_for_void_ratio(field, geom.D, scene.soil.void_ratio, scene.soil.specific_gravity)
+
+
+def prism_mask(initial_position: np.ndarray, geom: PileGeometry, dx: float) -> np.ndarray:
+    """Soil particles that start in the top 2 dx of Terzaghi's prism (see module doc)."""
+    x, y = initial_position[:, 0], initial_position[:, 1]
+    x0 = geom.x_p + 0.5 * geom.thickness
+    return (x >= x0) & (x <= x0 + 0.5 * geom.D) & (y > geom.T - 2.0 * dx)
+
+
+def prism_heave(frame, geom: PileGeometry, dx: float) -> float:
+    """Mean upward displacement of the prism's surface particles [m]."""
+    s = frame.layers["soil"]
+    init = s["position"] - s["displacement"]
+    m = prism_mask(init, geom, dx)
+    return float(np.mean(s["displacement"][m, 1])) if m.any() else math.nan
+
+
+@dataclass
+class CriticalHeadResult:
+    """What ``critical_head`` found: series per frame and the onset."""
+
+    times: list
+    heads: list  # H = h_u - h_d [m]
+    heaves: list  # prism heave [m]
+    threshold: float  # onset heave [m]
+    critical_head: float  # H at onset [m]; nan if no onset
+    onset_time: float
+    reference: float  # Terzaghi prism on the Laplace field of the same geometry [m]
+    wall_time: float = 0.0
+
+    def text(self) -> str:
+        if math.isnan(self.critical_head):
+            found = (f"no onset: the prism heave stayed below {self.threshold * 1e3:.2g} mm up to "
+                     f"H = {max(self.heads):.4g} m")
+        else:
+            found = (f"critical head H_c = {self.critical_head:.4g} m (prism heave > {self.threshold * 1e3:.2g} mm "
+                     f"at t = {self.onset_time:.3g} s)")
+        ratio = self.critical_head / self.reference if self.reference else math.nan
+        return (f"{found}\nreference (Terzaghi prism on the Laplace head field of this geometry): "
+                f"H_c = {self.reference:.4g} m; ratio {ratio:.3f}\nwall time {self.wall_time:.1f} s")
+
+
+def ramp_scene(scene, h_start: float, h_end: float, ramp_time: float):
+    """A copy of a sheet-pile scene that starts at head difference h_start and ramps the
+    downstream level so that H reaches h_end at ramp_time (reservoirs of widths W_u,
+    W_d: the level drops by (h_end - h_start)/(1 + W_d/W_u)); t_end = ramp_time."""
+    import copy  # noqa: PLC0415
+
+    sc = copy.deepcopy(scene)
+    res = sc.reservoir
+    if res is None:
+        raise ConfigError(f"scene {sc.scene.name!r}: critical-head needs a [reservoir] table")
+    if not h_end > h_start > 0.0:
+        raise ConfigError(f"--h-start = {h_start}, --h-end = {h_end}: need 0 < h_start < h_end [m]")
+    if not ramp_time > 0.0:
+        raise ConfigError(f"--ramp-time = {ramp_time}: must be > 0 [s]")
+    geom = PileGeometry.from_scene(sc)
+    ups = [b for b in sc.block if b.layer == "water" and b.lo[0] >= res.upstream[0] - 1e-9
+           and b.hi[0] <= res.upstream[1] + sc.solver.dx]
+    if not ups:
+        raise ConfigError("reservoir.upstream: no water block lies in this x-range")
+    for b in ups:
+        b.hi[1] = res.level + h_start
+    wu = res.upstream[1] - res.upstream[0]
+    wd = res.downstream[1] - res.downstream[0]
+    res.level_end = res.level - (h_end - h_start) / (1.0 + wd / wu)
+    lowest = geom.T + 3.0 * sc.solver.dx
+    if res.level_end < lowest:
+        raise ConfigError(f"--h-end = {h_end}: the downstream level would fall to {res.level_end:.4g} m, below the "
+                          f"soil surface + 3 dx ({lowest:.4g} m); lower h_end or raise reservoir.level")
+    res.ramp_time = ramp_time
+    sc.solver.t_end = ramp_time
+    if sc.domain.hi[1] < res.level + h_end + 2.0 * sc.solver.dx:
+        raise ConfigError(f"--h-end = {h_end}: the upstream level would reach {res.level + h_end:.4g} m, above the "
+                          f"domain top {sc.domain.hi[1]} m")
+    return sc
+
+
+def critical_head(scene, device=None, threshold: float | None = None, stop_at_onset: bool = True,
+                  progress=None) -> CriticalHeadResult:
+    """Ramp the head difference (the scene's reservoir ramp) and find the onset of heave.
+
+    ``progress``: optional callable(t, H, heave) per frame.
+    """
+    import time as _time  # noqa: PLC0415
+
+    from .reservoir import free_water_heads  # noqa: PLC0415
+    from .simulation import Simulation  # noqa: PLC0415
+
+    res = scene.reservoir
+    if res is None or res.level_end is None or res.level_end >= res.level:  # (see ramp_scene)
+        raise ConfigError(f"scene {scene.scene.name!r}: critical-head needs a [reservoir] with a ramp "
+                          "(level_end < level, ramp_time > 0)")
+    geom = PileGeometry.from_scene(scene)
+    dx = scene.solver.dx
+    threshold = dx if threshold is None else threshold
+    t0 = _time.perf_counter()
+    sim = Simulation(scene, device)
+    times, heads, heaves = [], [], []
+    onset_t, h_c = math.nan, math.nan
+    n = scene.output.frames
+    for k in range(1, n + 1):
+        t = scene.solver.t_end * k / n
+        sim.advance_to(t)
+        fr = sim.frame()
+        hu, hd = free_water_heads(fr, res, dx, scene.water.density)
+        heave = prism_heave(fr, geom, dx)
+        times.append(t)
+        heads.append(hu - hd)
+        heaves.append(heave)
+        if progress is not None:
+            progress(t, hu - hd, heave)
+        if math.isnan(h_c) and heave > threshold:
+            onset_t, h_c = t, hu - hd
+            if stop_at_onset:
+                break
+    return CriticalHeadResult(times=times, heads=heads, heaves=heaves, threshold=threshold, critical_head=h_c,
+                              onset_time=onset_t, reference=reference_critical_head(scene),
+                              wall_time=_time.perf_counter() - t0)
+
+
+def compare_piping(out_dir: str, device=None, t_end: float | None = None, progress: bool = True,
+                   names=("sheet-pile-loose", "sheet-pile-dense")) -> str:
+    """Run the loose and the dense scene at the same head, write HDF5 (out_dir/NAME/),
+    figures and a markdown table (out_dir/piping.md); return the table."""
+    import os  # noqa: PLC0415
+
+    from . import plots  # noqa: PLC0415
+    from .reservoir import free_water_heads  # noqa: PLC0415
+    from .scenes import builtin_scene  # noqa: PLC0415
+    from .simulation import Simulation  # noqa: PLC0415
+
+    frames, rows = {}, []
+    geom = field = None
+    for name in names:
+        sc = builtin_scene(name)
+        if t_end is not None:
+            sc.solver.t_end = t_end
+        geom = PileGeometry.from_scene(sc)
+        field = field or reference_field(geom, sc.solver.dx / 2.0)
+        sim = Simulation(sc, device)
+        summary = sim.run(out_dir=os.path.join(out_dir, name), progress=progress)
+        fr = sim.frame()
+        hu, hd = free_water_heads(fr, sc.reservoir, sc.solver.dx, sc.water.density)
+        heave = prism_heave(fr, geom, sc.solver.dx)
+        dmax = float(np.abs(fr.layers["soil"]["displacement"]).max())
+        ref = reference_critical_head(sc, field)
+        frames[f"{name} (e = {sc.soil.void_ratio:g})"] = fr
+        rows.append((name, sc.soil.void_ratio, hu - hd, ref, heave, dmax, summary))
+        if name.endswith("dense"):
+            plots.head_contours(fr, geom, field, hu, hd, os.path.join(out_dir, "head_dense.png"))
+    plots.piping_figure(frames, geom, os.path.join(out_dir, "piping.png"), builtin_scene(names[0]).solver.dx)
+    lines = ["| scene | e | H [m] | Terzaghi H_c [m] | H/H_c | prism heave [mm] | max displacement [mm] | steps | "
+             "wall [s] |", "|---|---|---|---|---|---|---|---|---|"]
+    for name, e, h, ref, heave, dmax, summ in rows:
+        lines.append(f"| {name} | {e:g} | {h:.4f} | {ref:.4f} | {h / ref:.2f} | {heave * 1e3:.2f} | {dmax * 1e3:.2f} | "
+                     f"{summ.steps} | {summ.wall_time:.0f} |")
+    text = "\n".join(lines) + "\n"
+    with open(os.path.join(out_dir, "piping.md"), "w") as fh:
+        fh.write(text)
+    return text
