@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # One GPU session after warp's two parts are staged (see ../shared/docs/GPU.md):
-#   bash benchmarks/gpu_session.sh [tests|throughput|validation|coupling|throughput-coupled ...]
+#   bash benchmarks/gpu_session.sh [tests|throughput|validation|coupling|throughput-coupled|piping|critical ...]
 # Writes logs and JSON under $OUT.
 set -uo pipefail
 export PYTHONPATH=$HOME/warp-site:/tmp/site:$PWD
@@ -25,6 +25,14 @@ for what in ${@:-tests throughput validation}; do
     coupling)
       timeout ${CPL_TIMEOUT:-300} python3 benchmarks/coupling_validation.py --device cuda:0 --out "$OUT" \
         2>"$OUT/coupling.err" | tee "$OUT/coupling.md" ;;
+    piping)
+      timeout ${PIP_TIMEOUT:-300} python3 -m warpsph.cli piping --device cuda:0 --out "$OUT/piping" --quiet \
+        2>"$OUT/piping.err" | tee "$OUT/piping.md" ;;
+    critical)
+      for s in sheet-pile-loose sheet-pile-dense; do
+        timeout ${CRIT_TIMEOUT:-200} python3 -m warpsph.cli critical-head $s --device cuda:0 --ramp-time ${RAMP:-2} \
+          --frames 40 2>"$OUT/critical_$s.err" | tee "$OUT/critical_$s.txt"
+      done ;;
     throughput-coupled)
       timeout ${THR_TIMEOUT:-300} python3 benchmarks/throughput.py --case coupled --device cuda:0 --sizes ${THR_SIZES:-1e6} \
         --json "$OUT/throughput_coupled.json" 2>"$OUT/throughput_coupled.err" | tee "$OUT/throughput_coupled.md" ;;

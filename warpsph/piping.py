@@ -216,14 +216,17 @@ def compare_piping(out_dir: str, device=None, t_end: float | None = None, progre
         ref = reference_critical_head(sc, field)
         frames[f"{name} (e = {sc.soil.void_ratio:g})"] = fr
         rows.append((name, sc.soil.void_ratio, hu - hd, ref, heave, dmax, summary))
-        if name.endswith("dense"):
+        if name.endswith("dense") and plots.available():
             plots.head_contours(fr, geom, field, hu, hd, os.path.join(out_dir, "head_dense.png"))
-    plots.piping_figure(frames, geom, os.path.join(out_dir, "piping.png"), builtin_scene(names[0]).solver.dx)
+    if plots.available():
+        plots.piping_figure(frames, geom, os.path.join(out_dir, "piping.png"), builtin_scene(names[0]).solver.dx)
     lines = ["| scene | e | H [m] | Terzaghi H_c [m] | H/H_c | prism heave [mm] | max displacement [mm] | steps | "
              "wall [s] |", "|---|---|---|---|---|---|---|---|---|"]
     for name, e, h, ref, heave, dmax, summ in rows:
         lines.append(f"| {name} | {e:g} | {h:.4f} | {ref:.4f} | {h / ref:.2f} | {heave * 1e3:.2f} | {dmax * 1e3:.2f} | "
                      f"{summ.steps} | {summ.wall_time:.0f} |")
+    if not plots.available():
+        lines.append("\n(figures skipped: matplotlib is not installed)")
     text = "\n".join(lines) + "\n"
     with open(os.path.join(out_dir, "piping.md"), "w") as fh:
         fh.write(text)

@@ -10,6 +10,13 @@ from __future__ import annotations
 import numpy as np
 
 
+def available() -> bool:
+    """Whether matplotlib can be imported (figures are skipped with a note otherwise)."""
+    import importlib.util  # noqa: PLC0415
+
+    return importlib.util.find_spec("matplotlib") is not None
+
+
 def _mpl():
     import matplotlib  # noqa: PLC0415
 
