@@ -53,8 +53,11 @@ class ModelBuilder:
         self.periodic = tuple(bool(p) for p in per[:3])
         self._layers: dict[str, dict] = {}
         self._walls: list[geometry.WallParticles] = []
+        self._wall_seen: list[tuple | None] = []  # per entry of _walls: layer names that see it (None = all)
         self._plates: list[geometry.Plate] = []
+        self._plate_seen: list[tuple | None] = []
         self._guards: list[geometry.Plate] = []  # wall faces no drift may cross
+        self._guard_seen: list[tuple | None] = []
 
     def _vec(self, v) -> np.ndarray:
         out = np.zeros(3)
@@ -140,7 +143,8 @@ class ModelBuilder:
 
     # ---- walls -----------------------------------------------------------------
 
-    def _wall(self, pos, normal, slip, velocity, side=None, mirror=None):
+    def _wall(self, pos, normal, slip, velocity, side=None, mirror=None, seen_by=None):
+        self._wall_seen.append(None if seen_by is None else tuple(seen_by))
         m = len(pos)
         v = np.zeros((m, 3))
         if velocity is not None:
@@ -151,37 +155,52 @@ class ModelBuilder:
             slip=np.full(m, 0 if slip == "no-slip" else 1, np.int32), velocity=v,
             mirror=geometry.plane_mirror(normal) if mirror is None else mirror))
 
-    def add_wall_box(self, lo, hi, open_sides=(), slip="no-slip", velocity=None, layers=0):
-        """Ghost walls around the box [lo, hi] except ``open_sides`` and periodic axes."""
+    def _add_guards(self, faces, seen_by):
+        self._guards += faces
+        self._guard_seen += [None if seen_by is None else tuple(seen_by)] * len(faces)
+
+    def add_wall_box(self, lo, hi, open_sides=(), slip="no-slip", velocity=None, layers=0, seen_by=None):
+        """Ghost walls around the box [lo, hi] except ``open_sides`` and periodic axes.
+
+        ``seen_by``: names of the layers the wall acts on (None = all), e.g. ("soil",)
+        for a screen that holds the soil and lets the water through."""
         pos, normal = geometry.box_wall(lo, hi, self.dx, self.dim, layers or self.default_wall_layers,
                                         tuple(open_sides), self.periodic)
-        self._wall(pos, normal, slip, velocity, mirror=geometry.box_mirror(pos, lo, hi, self.dim))
-        self._guards += geometry.box_faces(lo, hi, self.dim, tuple(open_sides), self.periodic, margin=self.dx)
+        self._wall(pos, normal, slip, velocity, mirror=geometry.box_mirror(pos, lo, hi, self.dim), seen_by=seen_by)
+        self._add_guards(geometry.box_faces(lo, hi, self.dim, tuple(open_sides), self.periodic, margin=self.dx),
+                         seen_by)
 
-    def add_wall_polyline(self, points, fluid_side="left", slip="no-slip", velocity=None, layers=0):
+    def add_wall_polyline(self, points, fluid_side="left", slip="no-slip", velocity=None, layers=0, seen_by=None):
         """2-D ghost wall behind a polyline, the fluid on ``fluid_side``."""
         pos, normal = geometry.polyline_wall(points, self.dx, layers or self.default_wall_layers, fluid_side)
-        self._wall(pos, normal, slip, velocity)
-        self._guards += [geometry.Plate.from_segment(a, b, 0.0, 2) for a, b in zip(points[:-1], points[1:])]
+        self._wall(pos, normal, slip, velocity, seen_by=seen_by)
+        self._add_guards([geometry.Plate.from_segment(a, b, 0.0, 2) for a, b in zip(points[:-1], points[1:])],
+                         seen_by)
 
-    def add_wall_plate(self, p0, p1, thickness, slip="no-slip", velocity=None, layers=0):
-        """A thin internal wall (sheet pile) along p0 -> p1; each side sees only its own ghosts."""
+    def add_wall_plate(self, p0, p1, thickness, slip="no-slip", velocity=None, layers=0, seen_by=None):
+        """A thin internal wall (sheet pile) along p0 -> p1; each side sees only its own ghosts.
+        With ``seen_by`` (e.g. ("soil",)) it is a screen: other layers pass through it."""
         plate = geometry.Plate.from_segment(p0, p1, thickness, self.dim,
                                             self.domain_lo[2], self.domain_hi[2])
         k = len(self._plates)
         self._plates.append(plate)
-        self._guards.append(plate)
+        self._plate_seen.append(None if seen_by is None else tuple(seen_by))
+        self._add_guards([plate], seen_by)
         for pos, normal, tag in plate.ghosts(self.dx, self.dim, layers or self.default_wall_layers, k):
-            self._wall(pos, normal, slip, velocity, side=tag)
+            self._wall(pos, normal, slip, velocity, side=tag, seen_by=seen_by)
 
     # ---- finalize -------------------------------------------------------------
 
-    def _drop_overlaps(self, x: np.ndarray, walls: geometry.WallParticles) -> np.ndarray:
-        """Mask of particles kept: not on an ordinary ghost site, not inside a plate."""
+    def _drop_overlaps(self, x: np.ndarray, walls: geometry.WallParticles, seen: np.ndarray, layer: str
+                       ) -> np.ndarray:
+        """Mask of particles kept: not on an ordinary ghost site, not inside a plate (of the
+        walls this layer sees)."""
         keep = np.ones(len(x), bool)
-        for plate in self._plates:
-            keep &= ~plate.solid(x, self.dim)
-        ordinary = walls.position[walls.side < 0]
+        for plate, by in zip(self._plates, self._plate_seen):
+            if by is None or layer in by:
+                keep &= ~plate.solid(x, self.dim)
+        mine = np.array([by is None or layer in by for by in seen], bool) if len(seen) else np.zeros(0, bool)
+        ordinary = walls.position[(walls.side < 0) & mine] if len(walls) else walls.position
         if len(ordinary) and len(x):
             from scipy.spatial import cKDTree  # noqa: PLC0415  (build-time only)
 
@@ -192,7 +211,12 @@ class ModelBuilder:
     def finalize(self, device=None) -> Model:
         """Upload everything to ``device`` and return the Model."""
         device = str(wp.get_device(device))
+        for name in {n for seen in self._wall_seen + self._plate_seen if seen for n in seen}:
+            if name not in self._layers:
+                raise ConfigError(f"wall seen_by = {name!r}: no such layer (layers: {', '.join(self._layers)})")
+        self._order_plates()
         walls = geometry.WallParticles.concat(self._walls)
+        wall_seen = [seen for w, seen in zip(self._walls, self._wall_seen) for _ in range(len(w))]
         h0 = self.smoothing_length
         radius = SUPPORT * h0 * (VARIABLE_H_LIMIT if self.variable_h else 1.0)
         layers = {}
@@ -202,7 +226,7 @@ class ModelBuilder:
             x = np.concatenate(lay["x"])
             v = np.concatenate(lay["v"])
             rho = np.concatenate(lay["rho"])
-            keep = self._drop_overlaps(x, walls)
+            keep = self._drop_overlaps(x, walls, wall_seen, name)
             mat = lay["material"]
             soil = lay["phase"] == PHASE_SOIL
             rho0 = mat.particle_density if soil else mat.density
@@ -233,6 +257,7 @@ class ModelBuilder:
 
         plates = _plates_struct(self._plates, self.dim, device)
         guards = _plates_struct(self._guards, self.dim, device)
+        n_open = sum(seen is None for seen in self._plate_seen)  # plates every layer sees come first
 
         # Grid: cells of the search radius covering the domain plus wall layers, no aliasing
         margin = (self.default_wall_layers + 2) * self.dx + radius
@@ -240,27 +265,63 @@ class ModelBuilder:
         dims = [max(1, int(math.ceil(extent[k] / radius)) + 1) for k in range(3)]
         if self.dim == 2:
             dims[2] = 1
-        wall_grid = None
-        vec = lambda a: wp.array(np.asarray(a, np.float32).reshape(-1, 3), dtype=wp.vec3, device=device)
-        wall_pos = vec(walls.position)
-        if len(walls):
-            wall_grid = wp.HashGrid(*dims, device=device)
-            wall_grid.build(wall_pos, radius)
         mask_origin = self.domain_lo - margin
         if self.dim == 2:
             mask_origin[2] = -0.5 * radius  # z = 0 falls in the single layer of cells
-        origin, ndims, mask = _near_wall_mask(walls.position, mask_origin, extent, radius, self.dim)
-        wm = WallModel(count=len(walls), volume=self.dx**self.dim, position=wall_pos, normal=vec(walls.normal),
-                       mirror=wp.array(walls.mirror.astype(np.float32), dtype=wp.mat33, device=device),
-                       side=wp.array(walls.side, dtype=wp.int32, device=device),
-                       slip=wp.array(walls.slip, dtype=wp.int32, device=device),
-                       velocity=vec(walls.velocity), grid=wall_grid,
-                       near=wp.array(mask, dtype=wp.uint8, device=device), near_origin=tuple(origin),
-                       near_dims=tuple(ndims), near_cell=radius)
+        make = lambda sel: _wall_model(walls, sel, self.dx**self.dim, dims, radius, mask_origin, extent, self.dim,
+                                       device)
+        wm = make(np.ones(len(walls), bool))
+        layer_walls, layer_plates, layer_guards = {}, {}, {}
+        for name in layers:
+            sees = lambda seen: seen is None or name in seen
+            sel = np.array([sees(seen) for seen in wall_seen], bool)
+            if not sel.all():
+                layer_walls[name] = make(sel)
+            if n_open < len(self._plates) and not all(sees(seen) for seen in self._plate_seen):
+                layer_plates[name] = _plates_struct(self._plates, self.dim, device)
+                layer_plates[name].count = n_open + sum(sees(seen) for seen in self._plate_seen[n_open:])
+            gsel = [sees(seen) for seen in self._guard_seen]
+            if not all(gsel):
+                layer_guards[name] = _plates_struct([g for g, ok in zip(self._guards, gsel) if ok], self.dim, device)
         return Model(device=device, dim=self.dim, dx=self.dx, h_factor=self.h_factor, gravity=self.gravity,
                      domain_lo=self.domain_lo, domain_hi=self.domain_hi, periodic=self.periodic, space=space,
                      plates=plates, plate_count=len(self._plates), guards=guards, walls=wm, layers=layers,
-                     grid_dims=tuple(dims))
+                     grid_dims=tuple(dims), layer_walls=layer_walls, layer_plates=layer_plates,
+                     layer_guards=layer_guards)
+
+    def _order_plates(self):
+        """Put the plates every layer sees first (a layer's Plates struct is then a prefix:
+        plates.count cuts off the ones it does not see) and renumber the ghosts' side tags."""
+        order = sorted(range(len(self._plates)), key=lambda k: self._plate_seen[k] is not None)
+        if order == list(range(len(order))):
+            return
+        new = {old: i for i, old in enumerate(order)}
+        self._plates = [self._plates[k] for k in order]
+        self._plate_seen = [self._plate_seen[k] for k in order]
+        for w in self._walls:
+            tag = w.side
+            plate = tag >= 0
+            w.side = np.where(plate, 2 * np.vectorize(lambda k: new[int(k)])(np.maximum(tag, 0) // 2) + tag % 2, tag
+                              ).astype(np.int32)
+
+
+def _wall_model(walls, sel, volume, dims, radius, mask_origin, extent, dim, device) -> WallModel:
+    """The wall particles selected by ``sel`` on the device, with their grid and near-wall mask."""
+    vec = lambda a: wp.array(np.asarray(a, np.float32).reshape(-1, 3), dtype=wp.vec3, device=device)
+    pos = walls.position[sel]
+    wall_pos = vec(pos)
+    grid = None
+    if len(pos):
+        grid = wp.HashGrid(*dims, device=device)
+        grid.build(wall_pos, radius)
+    origin, ndims, mask = _near_wall_mask(pos, mask_origin, extent, radius, dim)
+    return WallModel(count=len(pos), volume=volume, position=wall_pos, normal=vec(walls.normal[sel]),
+                     mirror=wp.array(walls.mirror[sel].astype(np.float32), dtype=wp.mat33, device=device),
+                     side=wp.array(walls.side[sel], dtype=wp.int32, device=device),
+                     slip=wp.array(walls.slip[sel], dtype=wp.int32, device=device),
+                     velocity=vec(walls.velocity[sel]), grid=grid,
+                     near=wp.array(mask, dtype=wp.uint8, device=device), near_origin=tuple(origin),
+                     near_dims=tuple(ndims), near_cell=radius)
 
 
 def _near_wall_mask(wall_pos: np.ndarray, origin: np.ndarray, extent: np.ndarray, cell: float, dim: int):
@@ -310,9 +371,9 @@ def builder_from_scene(scene: Scene) -> ModelBuilder:
         b.add_block(blk.layer, blk.lo, blk.hi, blk.velocity, blk.pressure, blk.k0)
     for w in scene.wall:
         if w.kind == "box":
-            b.add_wall_box(w.lo, w.hi, w.open or (), w.slip, w.velocity, w.layers)
+            b.add_wall_box(w.lo, w.hi, w.open or (), w.slip, w.velocity, w.layers, w.seen_by)
         elif w.kind == "polyline":
-            b.add_wall_polyline(w.points, w.fluid_side, w.slip, w.velocity, w.layers)
+            b.add_wall_polyline(w.points, w.fluid_side, w.slip, w.velocity, w.layers, w.seen_by)
         else:
-            b.add_wall_plate(w.p0, w.p1, w.thickness, w.slip, w.velocity, w.layers)
+            b.add_wall_plate(w.p0, w.p1, w.thickness, w.slip, w.velocity, w.layers, w.seen_by)
     return b

@@ -197,6 +197,8 @@ class WallConfig:
                                    length=(2, 3))
     p1: list[float] | None = param(None, doc="plate: other end of the mid-line", unit="m", length=(2, 3))
     thickness: float = param(0.0, doc="plate: thickness", unit="m", ge=0.0)
+    seen_by: list[str] | None = param(None, doc="layers the wall acts on (default all), e.g. ['soil']: a screen "
+                                      "that holds the soil and lets water through")
 
     def validate(self, path):
         need = {"box": ("lo", "hi"), "polyline": ("points",), "plate": ("p0", "p1")}[self.kind]
@@ -303,6 +305,9 @@ class Scene:
                                       f"[{self.domain.lo}, {self.domain.hi}]")
         for i, w in enumerate(self.wall):
             _dims(w, ("lo", "hi", "velocity", "p0", "p1"), d, f"wall[{i}]")
+            for name in w.seen_by or []:
+                if name not in ("water", "soil") or getattr(self, name) is None:
+                    raise ConfigError(f"wall[{i}].seen_by = {w.seen_by!r}: {name!r} is not a layer of this scene")
             if w.kind == "polyline" and d != 2:
                 raise ConfigError(f"wall[{i}].kind = 'polyline': only in 2-D scenes")
         if not self.block:

@@ -74,6 +74,19 @@ class Model:
     walls: WallModel
     layers: dict[str, LayerModel] = field(default_factory=dict)
     grid_dims: tuple = (1, 1, 1)
+    # what a layer sees where it differs from the whole (walls with seen_by, e.g. a soil-only screen)
+    layer_walls: dict[str, WallModel] = field(default_factory=dict)
+    layer_plates: dict[str, Plates] = field(default_factory=dict)
+    layer_guards: dict[str, Plates] = field(default_factory=dict)
+
+    def walls_of(self, layer: str) -> WallModel:
+        return self.layer_walls.get(layer, self.walls)
+
+    def plates_of(self, layer: str) -> Plates:
+        return self.layer_plates.get(layer, self.plates)
+
+    def guards_of(self, layer: str) -> Plates:
+        return self.layer_guards.get(layer, self.guards)
 
     @property
     def particle_count(self) -> int:
@@ -83,7 +96,7 @@ class Model:
         """A fresh State holding the initial particle data."""
         layers = {}
         for name, lm in self.layers.items():
-            layers[name] = LayerState.create(lm, self.walls.count, self.device)
+            layers[name] = LayerState.create(lm, self.walls_of(name).count, self.device)
         return State(layers=layers, device=self.device)
 
 

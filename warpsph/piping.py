@@ -172,7 +172,7 @@ def critical_head(scene, device=None, threshold: float | None = None, stop_at_on
         t = scene.solver.t_end * k / n
         sim.advance_to(t)
         fr = sim.frame()
-        hu, hd = free_water_heads(fr, res, dx, scene.water.density)
+        hu, hd = free_water_heads(fr, res, dx, scene.water.density, y_min=geom.T)
         heave = prism_heave(fr, geom, dx)
         times.append(t)
         heads.append(hu - hd)
@@ -210,7 +210,7 @@ def compare_piping(out_dir: str, device=None, t_end: float | None = None, progre
         sim = Simulation(sc, device)
         summary = sim.run(out_dir=os.path.join(out_dir, name), progress=progress)
         fr = sim.frame()
-        hu, hd = free_water_heads(fr, sc.reservoir, sc.solver.dx, sc.water.density)
+        hu, hd = free_water_heads(fr, sc.reservoir, sc.solver.dx, sc.water.density, y_min=geom.T)
         heave = prism_heave(fr, geom, sc.solver.dx)
         dmax = float(np.abs(fr.layers["soil"]["displacement"]).max())
         ref = reference_critical_head(sc, field)
@@ -231,3 +231,60 @@ def compare_piping(out_dir: str, device=None, t_end: float | None = None, progre
     with open(os.path.join(out_dir, "piping.md"), "w") as fh:
         fh.write(text)
     return text
+
+
+@dataclass
+class UpwardSeepageResult:
+    """Upward seepage through a column of height L: series per frame and the onset."""
+
+    times: list
+    gradients: list  # i = -dh/dy, fitted to the pore water's head inside the column
+    mean_stress: list  # mean effective vertical stress of the column [Pa], tension-positive
+    heaves: list  # mean upward displacement of the top row [m]
+    onset_gradient: float  # i where the mean effective stress reaches 0 (interpolated); nan if not reached
+    critical_gradient: float  # (G_s - 1)/(1 + e)
+
+    def text(self) -> str:
+        err = self.onset_gradient / self.critical_gradient - 1.0
+        return (f"onset of heave at i = {self.onset_gradient:.4g} (mean effective stress 0); "
+                f"i_c = (G_s - 1)/(1 + e) = {self.critical_gradient:.4g}; error {err:+.2%}")
+
+
+def upward_seepage_onset(scene, device=None, progress=None) -> UpwardSeepageResult:
+    """Run an upward-seepage scene (a soil column over a screen, reservoirs ramping H) and find the
+    gradient at which the column's mean effective vertical stress vanishes.
+
+    The gradient is measured in the pore water itself: i = -dh/dy from a least-squares line
+    through h = p/(rho_w g) + y of the water particles in the column, more than 2 dx from its
+    bottom and top (so the lag of the pore pressure behind the reservoirs does not enter)."""
+    from .simulation import Simulation  # noqa: PLC0415
+
+    soil = [b for b in scene.block if b.layer == "soil"][0]
+    dx = scene.solver.dx
+    sim = Simulation(scene, device)
+    out = UpwardSeepageResult([], [], [], [], math.nan,
+                              (scene.soil.specific_gravity - 1.0) / (1.0 + scene.soil.void_ratio))
+    n = scene.output.frames
+    for k in range(1, n + 1):
+        t = scene.solver.t_end * k / n
+        sim.advance_to(t)
+        fr = sim.frame()
+        w = fr.layers["water"]
+        xw, yw = w["position"][:, 0], w["position"][:, 1]
+        inside = ((xw > soil.lo[0]) & (xw < soil.hi[0]) & (yw > soil.lo[1] + 2 * dx) & (yw < soil.hi[1] - 2 * dx))
+        head = w["pressure"][inside] / (scene.water.density * 9.81) + yw[inside]
+        slope = float(np.polyfit(yw[inside], head, 1)[0]) if inside.sum() > 2 else math.nan
+        s = fr.layers["soil"]
+        top = (s["position"][:, 1] - s["displacement"][:, 1]) > soil.hi[1] - dx
+        out.times.append(t)
+        out.gradients.append(-slope)
+        out.mean_stress.append(float(np.mean(s["stress"][:, 4])))
+        out.heaves.append(float(np.mean(s["displacement"][top, 1])))
+        if progress is not None:
+            progress(t, out.gradients[-1], out.mean_stress[-1], out.heaves[-1])
+        if len(out.times) >= 2 and out.mean_stress[-1] >= 0.0 > out.mean_stress[-2]:
+            i0, i1 = out.gradients[-2], out.gradients[-1]
+            s0, s1 = out.mean_stress[-2], out.mean_stress[-1]
+            out.onset_gradient = i0 + (i1 - i0) * (0.0 - s0) / (s1 - s0)
+            break
+    return out

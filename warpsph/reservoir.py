@@ -74,17 +74,21 @@ class Reservoirs:
         return float(self.moved.numpy()[0])
 
 
-def free_water_heads(frame, config, dx: float, rho_w: float = 1000.0, g: float = 9.81) -> tuple[float, float]:
+def free_water_heads(frame, config, dx: float, rho_w: float = 1000.0, g: float = 9.81,
+                     y_min: float | None = None) -> tuple[float, float]:
     """(upstream, downstream) hydraulic heads h = p/(rho_w g) + y [m]: medians over the free
     water (porosity >= 0.99) of each reservoir's x-range, more than 2 dx below its surface
-    where the reservoir is deep enough."""
+    where the reservoir is deep enough; with ``y_min`` the downstream one only above it
+    (e.g. over the soil, when free water also lies under a screen)."""
     w = frame.layers["water"]
     x, y = w["position"][:, 0], w["position"][:, 1]
     free = w["porosity"] >= 0.99 if "porosity" in w else np.ones(len(x), bool)
     head = w["pressure"] / (rho_w * g) + y
     out = []
-    for lo, hi in (config.upstream, config.downstream):
+    for k, (lo, hi) in enumerate((config.upstream, config.downstream)):
         sel = free & (x >= lo) & (x < hi)
+        if k == 1 and y_min is not None:
+            sel &= y > y_min
         if sel.any() and (sel & (y < y[sel].max() - 2.0 * dx)).any():
             sel &= y < y[sel].max() - 2.0 * dx  # below the surface band, where it is deep enough
         out.append(float(np.median(head[sel])) if sel.any() else float("nan"))

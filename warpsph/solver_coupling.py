@@ -46,9 +46,10 @@ class Coupling:
         """n_w at the walls, then n and grad n at the water particles."""
         m = self.model
         w, s = so.layers[self.water.name], so.layers[self.soil.name]
-        if m.walls.count:
-            wp.launch(kcp.soil_wall_porosity, dim=m.walls.count, device=m.device,
-                      inputs=[m.space, m.plates, self.params, self.soil.grid.id, m.walls.position, m.walls.side,
+        ww = self.water.wm  # porosity at the walls the water sees
+        if ww.count:
+            wp.launch(kcp.soil_wall_porosity, dim=ww.count, device=m.device,
+                      inputs=[m.space, m.plates, self.params, self.soil.grid.id, ww.position, ww.side,
                               s.particle_position, s.particle_density, s.particle_h],
                       outputs=[w.wall_porosity])
         wp.launch(kcp.water_porosity, dim=self.water.layer.count, device=m.device,

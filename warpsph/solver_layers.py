@@ -32,6 +32,9 @@ class LayerSolver:
         self.layer = model.layers[name]
         self.config = config
         self.stats_offset = stats_offset
+        self.wm = model.walls_of(name)  # the walls, plates and drift guards this layer sees
+        self.plates = model.plates_of(name)
+        self.guards = model.guards_of(name)
         self.grid = wp.HashGrid(*model.grid_dims, device=model.device)
         self.grid.reserve(self.layer.count)
         n = self.layer.count
@@ -41,7 +44,7 @@ class LayerSolver:
         self._no_float = wp.empty(0, dtype=float, device=model.device)  # soil: no wall porosity
 
     def walls(self, ls) -> Walls:
-        wm = self.model.walls
+        wm = self.wm
         w = Walls()
         w.grid = wm.grid.id if wm.grid is not None else 0
         w.count = wm.count
@@ -61,7 +64,7 @@ class LayerSolver:
         a, b = si.layers[self.name], so.layers[self.name]
         m = self.model
         wp.launch(kw.water_kick_drift, dim=self.layer.count, device=m.device,
-                  inputs=[m.space, m.guards, si.dt, a.particle_position, a.particle_velocity,
+                  inputs=[m.space, self.guards, si.dt, a.particle_position, a.particle_velocity,
                           a.particle_acceleration],
                   outputs=[b.particle_position, b.particle_velocity])
 
@@ -130,12 +133,12 @@ class WaterLayerSolver(LayerSolver):
         m = self.model
         if self.config.density == "summation":
             wp.launch(kw.water_density_summation, dim=self.layer.count, device=m.device,
-                      inputs=[m.space, m.plates, self.params, self.grid.id, self.walls(b), b.particle_position,
+                      inputs=[m.space, self.plates, self.params, self.grid.id, self.walls(b), b.particle_position,
                               b.particle_h, b.particle_mass, b.particle_porosity],
                       outputs=[b.particle_density, b.particle_pressure, b.particle_h])
             return
         wp.launch(kw.water_continuity, dim=self.layer.count, device=m.device,
-                  inputs=[m.space, m.plates, self.params, self.grid.id, self.walls(b), b.particle_position,
+                  inputs=[m.space, self.plates, self.params, self.grid.id, self.walls(b), b.particle_position,
                           b.particle_velocity, b.particle_density, b.particle_h, b.particle_mass,
                           b.particle_porosity],
                   outputs=[b.particle_density_rate])
@@ -146,12 +149,12 @@ class WaterLayerSolver(LayerSolver):
 
     def wall_ghosts(self, so: State):
         m = self.model
-        if m.walls.count == 0:
+        wm = self.wm
+        if wm.count == 0:
             return
         b = so.layers[self.name]
-        wm = m.walls
         wp.launch(kw.water_wall_ghosts, dim=wm.count, device=m.device,
-                  inputs=[m.space, m.plates, self.params, self.grid.id, wm.position, wm.normal, wm.side, wm.slip,
+                  inputs=[m.space, self.plates, self.params, self.grid.id, wm.position, wm.normal, wm.side, wm.slip,
                           wm.velocity, b.particle_position, b.particle_velocity, b.particle_density,
                           b.particle_pressure, b.particle_h, b.particle_porosity, b.wall_porosity],
                   outputs=[b.wall_pressure, b.wall_velocity, b.wall_density])
@@ -160,7 +163,7 @@ class WaterLayerSolver(LayerSolver):
         b = so.layers[self.name]
         m = self.model
         wp.launch(kw.water_momentum, dim=self.layer.count, device=m.device,
-                  inputs=[m.space, m.plates, self.params, self.grid.id, self.walls(b), b.particle_position,
+                  inputs=[m.space, self.plates, self.params, self.grid.id, self.walls(b), b.particle_position,
                           b.particle_velocity, b.particle_density, b.particle_pressure, b.particle_h,
                           b.particle_mass, b.particle_porosity, b.particle_porosity_grad],
                   outputs=[b.particle_acceleration])
@@ -252,7 +255,7 @@ class SoilLayerSolver(LayerSolver):
         b = so.layers[self.name]
         m = self.model
         wp.launch(ks.soil_rates_and_stress, dim=self.layer.count, device=m.device,
-                  inputs=[m.space, m.plates, self.params, self.grid.id, self.walls(b), dt, b.particle_position,
+                  inputs=[m.space, self.plates, self.params, self.grid.id, self.walls(b), dt, b.particle_position,
                           b.particle_velocity, b.particle_density, b.particle_h, b.particle_stress,
                           b.particle_plastic_strain, b.particle_stress_diffusion],
                   outputs=[b.particle_density_rate, b.particle_stress, b.particle_plastic_strain,
@@ -262,12 +265,12 @@ class SoilLayerSolver(LayerSolver):
 
     def wall_ghosts(self, so: State):
         m = self.model
-        if m.walls.count == 0 or self.rigid:
+        wm = self.wm
+        if wm.count == 0 or self.rigid:
             return
         b = so.layers[self.name]
-        wm = m.walls
         wp.launch(ks.soil_wall_ghosts, dim=wm.count, device=m.device,
-                  inputs=[m.space, m.plates, self.params, self.grid.id, wm.position, wm.normal, wm.mirror, wm.side,
+                  inputs=[m.space, self.plates, self.params, self.grid.id, wm.position, wm.normal, wm.mirror, wm.side,
                           wm.slip,
                           wm.velocity, b.particle_position, b.particle_velocity, b.particle_density, b.particle_h,
                           b.particle_stress],
@@ -279,7 +282,7 @@ class SoilLayerSolver(LayerSolver):
         b = so.layers[self.name]
         m = self.model
         wp.launch(ks.soil_momentum, dim=self.layer.count, device=m.device,
-                  inputs=[m.space, m.plates, self.params, self.grid.id, self.walls(b), self.damping_on,
+                  inputs=[m.space, self.plates, self.params, self.grid.id, self.walls(b), self.damping_on,
                           b.particle_position, b.particle_velocity, b.particle_density, b.particle_h,
                           b.particle_stress, b.particle_art_stress],
                   outputs=[b.particle_acceleration, b.particle_stress_diffusion])
