@@ -100,6 +100,11 @@ class Simulation:
         self.solver.initialize(self.state)
         self._check_fixed_dt()
         self.use_graph = wp.get_device(self.device).is_cuda if graph is None else graph
+        if self.solver.coupling is not None and self.use_graph:
+            # Known issue (benchmarks/NOTES.md): a captured coupled step diverges from direct launches
+            # on CUDA from the first step (water ghost pressure wrong), while direct launches match the
+            # CPU. Until that is understood, coupled scenes launch their kernels directly.
+            self.use_graph = False
         self._graph = None
         self.reservoirs = None
         if scene.reservoir is not None:
