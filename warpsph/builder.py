@@ -185,7 +185,12 @@ class ModelBuilder:
         k = len(self._plates)
         self._plates.append(plate)
         self._plate_seen.append(None if seen_by is None else tuple(seen_by))
-        self._add_guards([plate], seen_by)
+        caps = []
+        if self.dim == 2 and thickness > 0.0:  # the end faces: nothing may enter the plate through its tip
+            half = 0.5 * thickness * plate.normal[:2]
+            for end in (np.asarray(p0, float)[:2], np.asarray(p1, float)[:2]):
+                caps.append(geometry.Plate.from_segment(end - half, end + half, 0.0, 2))
+        self._add_guards([plate] + caps, seen_by)
         for pos, normal, tag in plate.ghosts(self.dx, self.dim, layers or self.default_wall_layers, k):
             self._wall(pos, normal, slip, velocity, side=tag, seen_by=seen_by)
 

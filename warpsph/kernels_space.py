@@ -115,14 +115,15 @@ def plate_side_sees(plates: Plates, side_tag: int, x: wp.vec3) -> bool:
     """Whether a fluid point x sees a wall particle with this side tag.
 
     Tag -1: an ordinary wall, always seen. Tag 2k + s: a ghost of plate k serving
-    side s (0 = the side the normal points to), seen only from that side.
+    side s (0 = the side the normal points to, and the mid-surface itself), seen
+    only from that side.
     """
     if side_tag < 0:
         return True
     k = side_tag // 2
     s = wp.dot(x - plates.p0[k], plates.normal[k])
     if side_tag % 2 == 0:
-        return s > 0.0
+        return s >= 0.0  # a point on the mid-surface (below a plate's tip) belongs to side 0
     return s < 0.0
 
 
