@@ -22,7 +22,8 @@ from warpsph.config import Scene, scene_from_dict
 from warpsph.scenes import builtin_text
 
 BUILTIN = ["column-collapse", "dam-break", "darcy-column", "geostatic", "hydrostatic", "poiseuille",
-           "sheet-pile-dense", "sheet-pile-loose", "sheet-pile-seepage", "still-water", "submerged-soil"]
+           "sheet-pile-dense", "sheet-pile-loose", "sheet-pile-seepage", "still-water", "submerged-soil",
+           "upward-seepage"]
 
 
 def hydrostatic_dict() -> dict:

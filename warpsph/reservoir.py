@@ -41,6 +41,7 @@ class Reservoirs:
         r.ramp_time = config.ramp_time
         r.dx = model.dx
         r.columns = max(1, int(math.floor((r.up_hi - r.up_lo) / model.dx + 1e-6)))
+        r.max_moves = max(1, r.columns // 4)  # a quarter row per transfer
         r.rho0 = model.layers[water].material.density
         r.axis = 1
         self.params = r

@@ -1,5 +1,8 @@
 """Driver of the soil-water coupling passes (kernels_coupling; METHOD.md section 4).
 
+Cross-layer sums are blocked by the plates the water sees (a soil-only screen lets
+the water below it push on the soil above it, as the water's own sums do).
+
 The solver calls :meth:`Coupling.porosity` after the neighbour grids are built
 (the water's pore pressure needs n), and :meth:`Coupling.forces` after both
 layers' momentum passes (the implicit drag needs their accelerations).
@@ -49,11 +52,11 @@ class Coupling:
         ww = self.water.wm  # porosity at the walls the water sees
         if ww.count:
             wp.launch(kcp.soil_wall_porosity, dim=ww.count, device=m.device,
-                      inputs=[m.space, m.plates, self.params, self.soil.grid.id, ww.position, ww.side,
+                      inputs=[m.space, self.water.plates, self.params, self.soil.grid.id, ww.position, ww.side,
                               s.particle_position, s.particle_density, s.particle_h],
                       outputs=[w.wall_porosity])
         wp.launch(kcp.water_porosity, dim=self.water.layer.count, device=m.device,
-                  inputs=[m.space, m.plates, self.params, self.water.grid.id, self.soil.grid.id, self.water.walls(w),
+                  inputs=[m.space, self.water.plates, self.params, self.water.grid.id, self.soil.grid.id, self.water.walls(w),
                           w.particle_position, w.particle_h, s.particle_position, s.particle_h],
                   outputs=[w.particle_porosity, w.particle_porosity_grad])
 
@@ -70,14 +73,14 @@ class Coupling:
         rigid = self.params.rigid != 0
         if not rigid:
             wp.launch(kcp.soil_coupling, dim=self.soil.layer.count, device=m.device,
-                      inputs=[m.space, m.plates, self.params, self.soil.grid.id, self.water.grid.id,
+                      inputs=[m.space, self.water.plates, self.params, self.soil.grid.id, self.water.grid.id,
                               self.water.walls(w), dt, s.particle_position, s.particle_velocity,
                               s.particle_density, s.particle_h, w.particle_position, w.particle_velocity,
                               w.particle_density, w.particle_pressure, w.particle_h, w.particle_mass,
                               w.particle_porosity, w.particle_acceleration],
                       outputs=[s.particle_acceleration, s.particle_drag])
         wp.launch(kcp.water_drag, dim=self.water.layer.count, device=m.device,
-                  inputs=[m.space, m.plates, self.params, self.water.grid.id, self.soil.grid.id, self.water.walls(w),
+                  inputs=[m.space, self.water.plates, self.params, self.water.grid.id, self.soil.grid.id, self.water.walls(w),
                           dt, w.particle_position, w.particle_velocity, w.particle_h, w.particle_porosity,
                           s.particle_position, s.particle_velocity, s.particle_density, s.particle_h,
                           s.particle_acceleration],
