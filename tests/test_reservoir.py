@@ -56,3 +56,19 @@ def test_bad_reservoir_names_the_field(bad, field):
     d["reservoir"] = args
     with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
         scene_from_dict(d)
+
+
+def test_run_summary_has_the_mass_ledger(tmp_path):
+    """The run summary's ledger per layer: stored = start + in - out to round-off (float64
+    sums of the float32 masses), with the reservoir's moved mass as both in and out."""
+    sc = warpsph.builtin_scene("sheet-pile-seepage")
+    sc.solver.dx = 0.01
+    sc.reservoir = ReservoirConfig(upstream=[0.0, 0.1975], downstream=[0.2075, 0.4], level=0.17,
+                                   level_end=0.15, ramp_time=0.05, every=5)
+    sim = Simulation(sc, "cpu")
+    summ = sim.run(out_dir=str(tmp_path), t_end=0.08, frames=2, progress=False)
+    led = summ.ledger["water"]
+    assert led["in"] == led["out"] == pytest.approx(sim.reservoirs.moved_mass()) and led["in"] > 0
+    assert abs(led["stored"] - led["start"] - led["in"] + led["out"]) < 1e-9 * led["stored"]
+    assert summ.ledger["soil"]["stored"] == pytest.approx(summ.ledger["soil"]["start"])
+    assert "mass water" in summ.text()

@@ -49,6 +49,7 @@ class RunSummary:
     wall_time: float
     frames: int
     outputs: list[str] = field(default_factory=list)
+    ledger: dict = field(default_factory=dict)  # layer -> {"stored", "in", "out"} [kg per m of depth in 2-D]
 
     @property
     def particle_steps_per_second(self) -> float:
@@ -65,6 +66,10 @@ class RunSummary:
             f"wall time    {self.wall_time:.2f} s ({self.particle_steps_per_second:.3g} particle-steps/s)",
             f"frames       {self.frames}",
         ]
+        for name, led in self.ledger.items():
+            lines.append(f"mass {name:7s} stored {led['stored']:.6g} kg, in {led['in']:.6g}, out {led['out']:.6g}"
+                         f" (start {led['start']:.6g}; stored - start - in + out = "
+                         f"{led['stored'] - led['start'] - led['in'] + led['out']:.3g})")
         lines += [f"output       {p}" for p in self.outputs]
         return "\n".join(lines)
 
@@ -203,6 +208,26 @@ class Simulation:
 
     # ---- output -----------------------------------------------------------------
 
+    def layer_masses(self) -> dict[str, float]:
+        """Stored mass of each layer [kg per m of depth in 2-D] (one host read per layer)."""
+        out = {}
+        for name, lm in self.model.layers.items():
+            ls = self.state.layers[name]
+            if ls.particle_mass is not None:
+                out[name] = float(np.sum(ls.particle_mass.numpy(), dtype=np.float64))
+            else:
+                out[name] = lm.particle_mass * lm.count
+        return out
+
+    def mass_ledger(self, start: dict[str, float]) -> dict:
+        """Per layer: mass at the start, stored now, in and out through boundaries. The
+        reservoirs move water from the downstream to the upstream reservoir: that mass is
+        both out (taken) and in (put back); no layer gains or loses particles otherwise."""
+        moved = self.reservoirs.moved_mass() if self.reservoirs is not None else 0.0
+        now = self.layer_masses()
+        return {name: {"start": start[name], "stored": now[name], "in": moved if name == "water" else 0.0,
+                       "out": moved if name == "water" else 0.0} for name in now}
+
     def frame(self) -> Frame:
         """The current state as host arrays ordered by particle id."""
         layers = {}
@@ -304,6 +329,7 @@ class Simulation:
                        "{desc}: {percentage:3.0f}%|{bar}| t={n:.4g}/{total:.4g} s [{elapsed}<{remaining}]")
         t0 = time.perf_counter()
         steps0 = self.state.step
+        ledger0 = self.layer_masses()
         written = 0
         try:
             first = self.frame()
@@ -330,7 +356,7 @@ class Simulation:
                           particles={n: lm.count for n, lm in self.model.layers.items()},
                           wall_particles=self.model.walls.count, steps=self.state.step - steps0,
                           sim_time=self.state.time_host(), wall_time=time.perf_counter() - t0, frames=written,
-                          outputs=paths)
+                          outputs=paths, ledger=self.mass_ledger(ledger0))
 
 
 def _bar_to(bar, t):
