@@ -64,3 +64,17 @@ def test_critical_head_command_reports_no_onset_on_a_short_ramp(capsys):
     out = capsys.readouterr().out
     assert "no onset" in out and "Terzaghi" in out
     assert cli.main(["critical-head", "submerged-soil", "--quiet"]) == 2  # not a sheet-pile scene
+
+
+def test_default_ramp_fits_the_reservoir():
+    """critical-head's default end head is capped so the downstream level stays above the soil."""
+    from warpsph.piping import max_ramp_head
+
+    sc = warpsph.builtin_scene("sheet-pile-dense")
+    h0 = 0.6 * reference_critical_head(sc)
+    hmax = max_ramp_head(sc, h0)
+    assert hmax < 1.4 * reference_critical_head(sc)  # the cap applies to the dense scene
+    r = ramp_scene(sc, h0, 0.999 * hmax, 1.0)
+    assert r.reservoir.level_end >= 0.15 + 3 * sc.solver.dx
+    with pytest.raises(ConfigError, match="--h-end"):
+        ramp_scene(sc, h0, 1.001 * hmax, 1.0)

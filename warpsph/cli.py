@@ -67,11 +67,15 @@ def _cmd_critical_head(args) -> int:
         if args.frames < 1:
             raise ConfigError(f"--frames = {args.frames}: must be >= 1")
         scene.output.frames = args.frames
-    from .piping import critical_head, ramp_scene, reference_critical_head
+    from .piping import critical_head, max_ramp_head, ramp_scene, reference_critical_head
 
     ref = reference_critical_head(scene)
     h0 = args.h_start if args.h_start is not None else 0.6 * ref
-    h1 = args.h_end if args.h_end is not None else 1.4 * ref
+    h1 = args.h_end
+    if h1 is None:  # 1.4 x the reference, or as far as the downstream reservoir allows
+        h1 = 1.4 * ref
+        if scene.reservoir is not None:
+            h1 = min(h1, 0.999 * max_ramp_head(scene, h0))
     scene = ramp_scene(scene, h0, h1, args.ramp_time)
     print(f"{scene.scene.name}: H ramps {h0:.4g} -> {h1:.4g} m over {args.ramp_time:g} s "
           f"(Terzaghi reference {ref:.4g} m)", flush=True)
@@ -132,7 +136,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--device", default="cpu", help="cpu (default), cuda or cuda:N")
     s.add_argument("--h-start", type=float, default=None, help="head difference at t = 0 [m] (default 0.6 x the "
                    "Terzaghi reference)")
-    s.add_argument("--h-end", type=float, default=None, help="head difference at the ramp's end [m] (default 1.4 x)")
+    s.add_argument("--h-end", type=float, default=None, help="head difference at the ramp's end [m] (default 1.4 x, "
+                   "or as far as the downstream reservoir's depth allows)")
     s.add_argument("--ramp-time", type=float, default=2.0, help="ramp duration [s] (default 2)")
     s.add_argument("--frames", type=int, default=None, help="checks of the heave along the ramp (default: "
                    "output.frames)")

@@ -109,6 +109,16 @@ class CriticalHeadResult:
                 f"H_c = {self.reference:.4g} m; ratio {ratio:.3f}\nwall time {self.wall_time:.1f} s")
 
 
+def max_ramp_head(scene, h_start: float) -> float:
+    """The largest head difference a ramp from h_start can reach before the downstream level
+    falls to the soil surface + 3 dx (see ramp_scene)."""
+    res = scene.reservoir
+    geom = PileGeometry.from_scene(scene)
+    wu = res.upstream[1] - res.upstream[0]
+    wd = res.downstream[1] - res.downstream[0]
+    return h_start + (res.level - (geom.T + 3.0 * scene.solver.dx)) * (1.0 + wd / wu)
+
+
 def ramp_scene(scene, h_start: float, h_end: float, ramp_time: float):
     """A copy of a sheet-pile scene that starts at head difference h_start and ramps the
     downstream level so that H reaches h_end at ramp_time (reservoirs of widths W_u,
