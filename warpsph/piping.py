@@ -149,9 +149,9 @@ def ramp_scene(scene, h_start: float, h_end: float, ramp_time: float):
                           f"soil surface + 3 dx ({lowest:.4g} m); lower h_end or raise reservoir.level")
     res.ramp_time = ramp_time
     sc.solver.t_end = ramp_time
-    if sc.domain.hi[1] < res.level + h_end + 2.0 * sc.solver.dx:
-        raise ConfigError(f"--h-end = {h_end}: the upstream level would reach {res.level + h_end:.4g} m, above the "
-                          f"domain top {sc.domain.hi[1]} m")
+    if sc.domain.hi[1] < res.level_end + h_end + 2.0 * sc.solver.dx:  # the upstream level at the end
+        raise ConfigError(f"--h-end = {h_end}: the upstream level would reach {res.level_end + h_end:.4g} m, above "
+                          f"the domain top {sc.domain.hi[1]} m")
     return sc
 
 
