@@ -18,8 +18,10 @@ from .params import ConfigError
 def _cmd_list(args) -> int:
     from .scenes import builtin_names, builtin_scene
 
-    for name in builtin_names():
-        print(f"{name:16s} {builtin_scene(name).scene.description}")
+    names = builtin_names()
+    width = max(len(n) for n in names)
+    for name in names:
+        print(f"{name:{width}s}  {builtin_scene(name).scene.description}")
     return 0
 
 
