@@ -43,14 +43,20 @@ def downstream_level(res: ReservoirParams, t: float) -> float:
     return res.level + (res.level_end - res.level) * s
 
 
+@wp.func
+def up_column(res: ReservoirParams, xc: float) -> int:
+    """Lattice column of the upstream reservoir that x-coordinate xc falls in."""
+    return wp.clamp(int(wp.floor((xc - res.up_lo) / res.dx)), 0, res.columns - 1)
+
+
 @wp.kernel
 def reservoir_top(res: ReservoirParams, x: wp.array(dtype=wp.vec3), n: wp.array(dtype=float),
                   top: wp.array(dtype=float)):
-    """top[0] = highest free-water particle (n >= FREE_WATER) over the upstream reservoir."""
+    """top[c] = highest free-water particle (n >= FREE_WATER) in column c of the upstream reservoir."""
     i = wp.tid()
     p = x[i]
     if p[0] >= res.up_lo and p[0] < res.up_hi and n[i] >= FREE_WATER:
-        wp.atomic_max(top, 0, p[1])
+        wp.atomic_max(top, up_column(res, p[0]), p[1])
 
 
 @wp.kernel
@@ -69,7 +75,7 @@ def reservoir_transfer(
     moved: wp.array(dtype=wp.float64),
 ):
     """Free water above the downstream level goes to the next free lattice slot one
-    dx above the upstream surface (rows of ``columns`` slots), at rest, at the
+    dx above the upstream surface of its column (slots fill the columns in turn), at rest, at the
     free-surface density rho0 and p = 0, at most ``max_moves`` per call (the slots
     are taken in thread order, so which particles wait is arbitrary). moved[0] += its mass."""
     i = wp.tid()
@@ -83,7 +89,10 @@ def reservoir_transfer(
     col = slot % res.columns
     row = slot // res.columns
     xi[0] = res.up_lo + (float(col) + 0.5) * res.dx
-    xi[1] = top[0] + float(row + 1) * res.dx
+    y0 = top[col]
+    if y0 < -1.0e29:  # an empty column (no free water over it): start at the downstream level
+        y0 = lvl
+    xi[1] = y0 + float(row + 1) * res.dx  # on this column's own surface: no drop from a wave crest
     x[i] = xi
     v[i] = wp.vec3(0.0)
     acc[i] = wp.vec3(0.0)

@@ -48,7 +48,7 @@ class Reservoirs:
         r.axis = 1
         self.params = r
         dev = model.device
-        self._top = wp.zeros(1, dtype=float, device=dev)
+        self._top = wp.zeros(r.columns, dtype=float, device=dev)  # surface height per upstream column
         self._count = wp.zeros(1, dtype=wp.int32, device=dev)
         self.moved = wp.zeros(1, dtype=wp.float64, device=dev)
 
