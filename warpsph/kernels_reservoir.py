@@ -89,7 +89,11 @@ def reservoir_transfer(
     col = slot % res.columns
     row = slot // res.columns
     xi[0] = res.up_lo + (float(col) + 0.5) * res.dx
-    y0 = top[col]
+    y0 = top[col]  # the highest of this column and its two neighbours: no overlap with a diagonal neighbour
+    if col > 0:
+        y0 = wp.max(y0, top[col - 1])
+    if col < res.columns - 1:
+        y0 = wp.max(y0, top[col + 1])
     if y0 < -1.0e29:  # an empty column (no free water over it): start at the downstream level
         y0 = lvl
     xi[1] = y0 + float(row + 1) * res.dx  # on this column's own surface: no drop from a wave crest
