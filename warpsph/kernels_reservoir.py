@@ -66,6 +66,7 @@ def reservoir_transfer(
     top: wp.array(dtype=float),
     n: wp.array(dtype=float),
     mass: wp.array(dtype=float),
+    cursor: wp.array(dtype=wp.int32),
     counter: wp.array(dtype=wp.int32),
     x: wp.array(dtype=wp.vec3),
     v: wp.array(dtype=wp.vec3),
@@ -74,8 +75,9 @@ def reservoir_transfer(
     acc: wp.array(dtype=wp.vec3),
     moved: wp.array(dtype=wp.float64),
 ):
-    """Free water above the downstream level goes to the next free lattice slot one
-    dx above the upstream surface of its column (slots fill the columns in turn), at rest, at the
+    """Free water above the downstream level goes to the next column (a cursor kept across
+    transfers: a few particles per transfer must not all land in the first columns), one
+    dx above the surface there, at rest, at the
     free-surface density rho0 and p = 0, at most ``max_moves`` per call (the slots
     are taken in thread order, so which particles wait is arbitrary). moved[0] += its mass."""
     i = wp.tid()
@@ -86,7 +88,7 @@ def reservoir_transfer(
     slot = wp.atomic_add(counter, 0, 1)
     if slot >= res.max_moves:
         return  # the rest waits for the next transfer
-    col = slot % res.columns
+    col = (cursor[0] + slot) % res.columns  # the columns fill in turn across transfers
     row = slot // res.columns
     xi[0] = res.up_lo + (float(col) + 0.5) * res.dx
     y0 = top[col]  # the highest of this column and its two neighbours: no overlap with a diagonal neighbour
@@ -103,3 +105,11 @@ def reservoir_transfer(
     rho[i] = res.rho0
     p[i] = 0.0
     wp.atomic_add(moved, 0, wp.float64(mass[i]))
+
+
+@wp.kernel
+def reservoir_advance_cursor(res: ReservoirParams, counter: wp.array(dtype=wp.int32),
+                             cursor: wp.array(dtype=wp.int32)):
+    """cursor = (cursor + particles moved by this transfer) mod columns (one thread)."""
+    moved = wp.min(counter[0], res.max_moves)
+    cursor[0] = (cursor[0] + moved) % res.columns
