@@ -47,6 +47,7 @@ def test_level_ramp_moves_water_upstream(device):
     (dict(level_end=0.3), "reservoir.level_end"),
     (dict(level_end=0.1, ramp_time=0.0), "reservoir.ramp_time"),
     (dict(downstream=[0.25, 0.5]), "reservoir.downstream"),  # outside the domain
+    (dict(level=0.5), "reservoir.level"),  # above the domain
 ])
 def test_bad_reservoir_names_the_field(bad, field):
     sc = warpsph.builtin_scene("sheet-pile-seepage")

@@ -317,6 +317,11 @@ class Scene:
                 raise ConfigError("reservoir: only in 2-D scenes")
             if self.water is None:
                 raise ConfigError("reservoir: the scene has no [water] table")
+            r = self.reservoir
+            for name, v in (("level", r.level), ("level_end", r.level_end)):
+                if v is not None and not self.domain.lo[1] < v < self.domain.hi[1]:
+                    raise ConfigError(f"reservoir.{name} = {v}: must lie inside the domain's y-range "
+                                      f"({self.domain.lo[1]}, {self.domain.hi[1]}) [m]")
             for name in ("upstream", "downstream"):
                 lo, hi = getattr(self.reservoir, name)
                 if lo < self.domain.lo[0] or hi > self.domain.hi[0]:

@@ -29,9 +29,7 @@ class ReservoirParams:
     ramp_time: float  # [s]; 0 = constant level
     dx: float
     columns: int  # lattice columns across the upstream reservoir
-    max_moves: int  # at most this many particles per transfer (a row moves in steps: no pressure pulse)
     rho0: float  # free-water density [kg/m^3]
-    axis: int  # vertical axis (against gravity): 1 in 2-D, 2 in 3-D is not supported yet
 
 
 @wp.func
@@ -78,16 +76,13 @@ def reservoir_transfer(
     """Free water above the downstream level goes to the next column (a cursor kept across
     transfers: a few particles per transfer must not all land in the first columns), one
     dx above the surface there, at rest, at the
-    free-surface density rho0 and p = 0, at most ``max_moves`` per call (the slots
-    are taken in thread order, so which particles wait is arbitrary). moved[0] += its mass."""
+    free-surface density rho0 and p = 0. moved[0] += its mass."""
     i = wp.tid()
     xi = x[i]
     lvl = downstream_level(res, float(time[0]))
     if xi[0] < res.down_lo or xi[0] >= res.down_hi or xi[1] <= lvl or n[i] < FREE_WATER:
         return
     slot = wp.atomic_add(counter, 0, 1)
-    if slot >= res.max_moves:
-        return  # the rest waits for the next transfer
     col = (cursor[0] + slot) % res.columns  # the columns fill in turn across transfers
     row = slot // res.columns
     xi[0] = res.up_lo + (float(col) + 0.5) * res.dx
@@ -111,5 +106,4 @@ def reservoir_transfer(
 def reservoir_advance_cursor(res: ReservoirParams, counter: wp.array(dtype=wp.int32),
                              cursor: wp.array(dtype=wp.int32)):
     """cursor = (cursor + particles moved by this transfer) mod columns (one thread)."""
-    moved = wp.min(counter[0], res.max_moves)
-    cursor[0] = (cursor[0] + moved) % res.columns
+    cursor[0] = (cursor[0] + counter[0]) % res.columns

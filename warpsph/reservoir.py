@@ -41,11 +41,7 @@ class Reservoirs:
         r.ramp_time = config.ramp_time
         r.dx = model.dx
         r.columns = max(1, int(math.floor((r.up_hi - r.up_lo) / model.dx + 1e-6)))
-        # all at once: a partial row would be stacked on the one before (the slots restart at the top);
-        # moving whole rows sends a small pressure pulse through the reservoirs (benchmarks/NOTES.md)
-        r.max_moves = 1 << 30
         r.rho0 = model.layers[water].material.density
-        r.axis = 1
         self.params = r
         dev = model.device
         self._top = wp.zeros(r.columns, dtype=float, device=dev)  # surface height per upstream column

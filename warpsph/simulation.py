@@ -93,7 +93,8 @@ class Simulation:
     Args:
         scene: the validated scene.
         device: "cpu" (default), "cuda" or "cuda:N".
-        graph: capture the step as a CUDA graph (default: on for CUDA devices).
+        graph: capture the step as a CUDA graph (default: on for CUDA devices; always off
+            for scenes with water and soil, whose captured step is wrong on CUDA: benchmarks/NOTES.md).
     """
 
     def __init__(self, scene: Scene, device: str | None = None, graph: bool | None = None):
