@@ -63,6 +63,9 @@ def _cmd_critical_head(args) -> int:
     from .scenes import resolve_scene
 
     scene = resolve_scene(args.scene)
+    _check_dx(args.dx)
+    if args.dx is not None:
+        scene.solver.dx = args.dx
     if args.threshold is not None and not args.threshold > 0:
         raise ConfigError(f"--threshold = {args.threshold}: must be > 0 [m]")
     if args.frames is not None:
@@ -94,6 +97,11 @@ def _cmd_critical_head(args) -> int:
     return 0
 
 
+def _check_dx(dx) -> None:
+    if dx is not None and not 0.0 < dx < 0.05:
+        raise ConfigError(f"--dx = {dx}: must be > 0 and < 0.05 [m]")
+
+
 def _cmd_piping(args) -> int:
     import os
     import warp as wp
@@ -104,7 +112,8 @@ def _cmd_piping(args) -> int:
     if args.t_end is not None and not args.t_end > 0:
         raise ConfigError(f"--t-end = {args.t_end}: must be > 0 [s]")
     os.makedirs(args.out, exist_ok=True)
-    report = compare_piping(args.out, device=args.device, t_end=args.t_end, progress=not args.quiet)
+    _check_dx(args.dx)
+    report = compare_piping(args.out, device=args.device, t_end=args.t_end, progress=not args.quiet, dx=args.dx)
     print(report)
     return 0
 
@@ -144,6 +153,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--frames", type=int, default=None, help="checks of the heave along the ramp (default: "
                    "output.frames)")
     s.add_argument("--threshold", type=float, default=None, help="onset heave [m] (default: dx)")
+    s.add_argument("--dx", type=float, default=None, help="particle spacing [m] (default: the scene's)")
     s.add_argument("--quiet", action="store_true", help="no per-frame lines")
     s.set_defaults(func=_cmd_critical_head)
     s = sub.add_parser("piping", help="the paper's result: sheet-pile-loose against sheet-pile-dense at one head",
@@ -154,6 +164,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", default="out", help="output folder (default: ./out)")
     s.add_argument("--device", default="cpu", help="cpu (default), cuda or cuda:N")
     s.add_argument("--t-end", type=float, default=None, help="end time [s] of both runs (default: the scenes')")
+    s.add_argument("--dx", type=float, default=None, help="particle spacing [m] of both runs (default: the "
+                   "scenes', 5 mm; 1.35 mm gives 1e5 particles)")
     s.add_argument("--quiet", action="store_true", help="no progress bars")
     s.add_argument("--verbose", action="store_true", help="show Warp's messages")
     s.set_defaults(func=_cmd_piping)

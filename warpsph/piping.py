@@ -199,9 +199,10 @@ def critical_head(scene, device=None, threshold: float | None = None, stop_at_on
 
 
 def compare_piping(out_dir: str, device=None, t_end: float | None = None, progress: bool = True,
-                   names=("sheet-pile-loose", "sheet-pile-dense")) -> str:
+                   names=("sheet-pile-loose", "sheet-pile-dense"), dx: float | None = None) -> str:
     """Run the loose and the dense scene at the same head, write HDF5 (out_dir/NAME/),
-    figures and a markdown table (out_dir/piping.md); return the table."""
+    figures and a markdown table (out_dir/piping.md); return the table. ``dx`` overrides
+    the scenes' particle spacing [m]."""
     import os  # noqa: PLC0415
 
     from . import plots  # noqa: PLC0415
@@ -215,6 +216,8 @@ def compare_piping(out_dir: str, device=None, t_end: float | None = None, progre
         sc = builtin_scene(name)
         if t_end is not None:
             sc.solver.t_end = t_end
+        if dx is not None:
+            sc.solver.dx = dx
         geom = PileGeometry.from_scene(sc)
         field = field or reference_field(geom, sc.solver.dx / 2.0)
         sim = Simulation(sc, device)
@@ -229,7 +232,7 @@ def compare_piping(out_dir: str, device=None, t_end: float | None = None, progre
         if name.endswith("dense") and plots.available():
             plots.head_contours(fr, geom, field, hu, hd, os.path.join(out_dir, "head_dense.png"))
     if plots.available():
-        plots.piping_figure(frames, geom, os.path.join(out_dir, "piping.png"), builtin_scene(names[0]).solver.dx)
+        plots.piping_figure(frames, geom, os.path.join(out_dir, "piping.png"), sc.solver.dx)
     lines = ["| scene | e | H [m] | Terzaghi H_c [m] | H/H_c | prism heave [mm] | max displacement [mm] | steps | "
              "wall [s] |", "|---|---|---|---|---|---|---|---|---|"]
     for name, e, h, ref, heave, dmax, summ in rows:

@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# Sheet-pile piping on one GPU (after warp is staged, see ../shared/docs/GPU.md):
+#   OUT=... bash benchmarks/gpu_piping.sh sweep     # ramps and constant-head runs side by side (JSON series)
+#   OUT=... bash benchmarks/gpu_piping.sh compare   # warpsph piping at 1e5 particles, alone on the card
+set -uo pipefail
+export PYTHONPATH=$HOME/warp-site:$PWD PYTHONUNBUFFERED=1 WARP_CACHE_PATH=$HOME/wc
+OUT=${OUT:-/tmp/out}; mkdir -p "$OUT/sweep"
+nvidia-smi --query-gpu=name --format=csv,noheader | tee "$OUT/gpu.txt"
+T=${T:-540}
+case ${1:-sweep} in
+  sweep)
+    # compile once before the side-by-side runs share the kernel cache
+    python3 benchmarks/piping_sweep.py hold sheet-pile-loose --t-end 0.002 --frames 1 --json "$OUT/sweep/warm.json" > "$OUT/sweep/warm.txt" 2>&1
+    s() { local name=$1; shift; timeout "$T" python3 benchmarks/piping_sweep.py "$@" --json "$OUT/sweep/$name.json" > "$OUT/sweep/$name.txt" 2>&1 & }
+    for sc in loose dense; do
+      s ramp6_5mm_$sc ramp sheet-pile-$sc --dx 0.005 --ramp-time 6 --frames 60
+      s ramp3_5mm_$sc ramp sheet-pile-$sc --dx 0.005 --ramp-time 3 --frames 60
+      s ramp6_2p5mm_$sc ramp sheet-pile-$sc --dx 0.0025 --ramp-time 6 --frames 60
+      s hold_2p5mm_$sc hold sheet-pile-$sc --dx 0.0025 --t-end 3 --frames 30
+      s hold_5mm_$sc hold sheet-pile-$sc --dx 0.005 --t-end 4 --frames 40
+    done
+    wait
+    for f in "$OUT"/sweep/*.txt; do echo "$(basename "$f"): $(tail -n 1 "$f")"; done ;;
+  compare)
+    t0=$(date +%s)
+    timeout "$T" python3 -m warpsph.cli piping --device cuda:0 --dx ${DX:-0.00135} --t-end ${TEND:-2.0} \
+      --out "$OUT/piping" --quiet 2>&1 | tee "$OUT/piping.txt"
+    echo "piping wall $(( $(date +%s) - t0 )) s"
+    rm -f "$OUT"/piping/*/*.xmf
+    find "$OUT/piping" -name '*.h5' -size +40M -delete ;;
+esac

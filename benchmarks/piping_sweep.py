@@ -1,0 +1,90 @@
+"""One sheet-pile piping run, its heave series kept in JSON (written after every frame, so a
+run cut short keeps what it reached). Many of these run side by side on one GPU
+(benchmarks/gpu_piping.sh): each is launch-bound at these sizes.
+
+    python benchmarks/piping_sweep.py ramp sheet-pile-loose --dx 0.005 --ramp-time 6 --json out.json
+    python benchmarks/piping_sweep.py hold sheet-pile-dense --dx 0.0025 --t-end 3 --json out.json
+
+ramp: the head difference ramps from 0.6 to 1.4 x Terzaghi's reference (warpsph critical-head),
+stopping once the prism heave passes --stop (default 4 dx); hold: the scene's own constant
+head for --t-end. Every frame records t, H, the prism heave, the largest soil displacement and
+the wall time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+
+import numpy as np
+import warp as wp
+
+import warpsph
+from warpsph.piping import PileGeometry, max_ramp_head, prism_heave, ramp_scene, reference_critical_head
+from warpsph.reservoir import free_water_heads
+from warpsph.simulation import Simulation
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("mode", choices=["ramp", "hold"])
+    ap.add_argument("scene")
+    ap.add_argument("--device", default="cuda:0")
+    ap.add_argument("--dx", type=float, default=None, help="particle spacing [m] (default: the scene's)")
+    ap.add_argument("--ramp-time", type=float, default=6.0)
+    ap.add_argument("--h-start", type=float, default=None)
+    ap.add_argument("--h-end", type=float, default=None)
+    ap.add_argument("--head", type=float, default=None, help="hold: head difference [m] (default: the scene's)")
+    ap.add_argument("--t-end", type=float, default=2.0)
+    ap.add_argument("--frames", type=int, default=60)
+    ap.add_argument("--stop", type=float, default=None, help="ramp: stop once the prism heave exceeds this [m]")
+    ap.add_argument("--json", required=True)
+    args = ap.parse_args(argv)
+    wp.config.log_level = wp.LOG_WARNING
+    sc = warpsph.builtin_scene(args.scene)
+    if args.dx:
+        sc.solver.dx = args.dx
+    dx = sc.solver.dx
+    ref = reference_critical_head(sc)
+    if args.mode == "ramp":
+        h0 = args.h_start or 0.6 * ref
+        h1 = args.h_end or min(1.4 * ref, 0.999 * max_ramp_head(sc, h0))
+        sc = ramp_scene(sc, h0, h1, args.ramp_time)
+        stop = args.stop or 4.0 * dx
+    else:
+        sc.solver.t_end = args.t_end
+        if args.head is not None:
+            sc = ramp_scene(sc, args.head, args.head + 1e-9, args.t_end)  # sets the upstream block
+            sc.reservoir.level_end, sc.reservoir.ramp_time = None, 0.0
+        stop = math.inf
+    geom = PileGeometry.from_scene(sc)
+    t0 = time.perf_counter()
+    sim = Simulation(sc, args.device)
+    n_part = sum(len(v["position"]) for v in sim.frame().layers.values())
+    rec = dict(mode=args.mode, scene=args.scene, dx=dx, reference=ref, particles=n_part, device=args.device,
+               gpu=wp.get_device(args.device).name, ramp_time=args.ramp_time if args.mode == "ramp" else 0.0,
+               t=[], H=[], heave=[], dmax=[], wall=[], steps=[])
+    for k in range(1, args.frames + 1):
+        t = sc.solver.t_end * k / args.frames
+        sim.advance_to(t)
+        fr = sim.frame()
+        hu, hd = free_water_heads(fr, sc.reservoir, dx, sc.water.density, y_min=geom.T)
+        heave = prism_heave(fr, geom, dx)
+        rec["t"].append(t)
+        rec["H"].append(hu - hd)
+        rec["heave"].append(heave)
+        rec["dmax"].append(float(np.abs(fr.layers["soil"]["displacement"]).max()))
+        rec["wall"].append(time.perf_counter() - t0)
+        rec["steps"].append(int(sim.state.step) if hasattr(sim.state, "step") else -1)
+        with open(args.json, "w") as fh:
+            json.dump(rec, fh)
+        print(f"{args.scene} dx {dx:g} t {t:.3f} H {hu - hd:.4f} heave {heave * 1e3:.3f} mm "
+              f"wall {rec['wall'][-1]:.0f} s", flush=True)
+        if heave > stop:
+            break
+
+
+if __name__ == "__main__":
+    main()
