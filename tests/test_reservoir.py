@@ -73,3 +73,15 @@ def test_run_summary_has_the_mass_ledger(tmp_path):
     assert abs(led["stored"] - led["start"] - led["in"] + led["out"]) < 1e-9 * led["stored"]
     assert summ.ledger["soil"]["stored"] == pytest.approx(summ.ledger["soil"]["start"])
     assert "mass water" in summ.text()
+    # the same ledger, frame by frame, in the HDF5 file; "stored" against the particles' own
+    # masses written in each frame (an independent sum)
+    from warpsph.io import load_h5
+
+    run = load_h5(tmp_path / "sheet-pile-seepage.h5")
+    lw = run.ledgers["water"]
+    assert len(lw["stored"]) == len(run) == 3
+    assert np.all(np.diff(lw["in"]) >= 0) and lw["in"][0] == 0.0 and lw["in"][-1] == pytest.approx(led["in"])
+    assert np.allclose(lw["stored"], lw["start"] + lw["in"] - lw["out"], rtol=1e-9, atol=0)
+    masses = run.field("water", "mass").astype(np.float64).sum(axis=1)
+    assert np.allclose(lw["stored"], masses, rtol=1e-6)
+    assert set(run.ledgers) == {"water", "soil"}

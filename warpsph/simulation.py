@@ -104,6 +104,7 @@ class Simulation:
         self.solver = Solver(self.model, scene.solver)
         self.state = self.model.state()
         self.solver.initialize(self.state)
+        self._mass_start = self.layer_masses()  # the ledger's start (after the porosity scaling)
         self._check_fixed_dt()
         self.use_graph = wp.get_device(self.device).is_cuda if graph is None else graph
         if self.solver.coupling is not None and self.use_graph:
@@ -220,10 +221,11 @@ class Simulation:
                 out[name] = lm.particle_mass * lm.count
         return out
 
-    def mass_ledger(self, start: dict[str, float]) -> dict:
+    def mass_ledger(self, start: dict[str, float] | None = None) -> dict:
         """Per layer: mass at the start, stored now, in and out through boundaries. The
         reservoirs move water from the downstream to the upstream reservoir: that mass is
         both out (taken) and in (put back); no layer gains or loses particles otherwise."""
+        start = self._mass_start if start is None else start
         moved = self.reservoirs.moved_mass() if self.reservoirs is not None else 0.0
         now = self.layer_masses()
         return {name: {"start": start[name], "stored": now[name], "in": moved if name == "water" else 0.0,
@@ -257,7 +259,8 @@ class Simulation:
                 fields["mass"] = ls.particle_mass.numpy()[order]
                 fields["darcy_flux"] = n[:, None] * fields["velocity"]  # q = n v_w (soil at rest) [m/s]
             layers[name] = fields
-        return Frame(step=self.state.step, time=self.state.time_host(), layers=layers)
+        return Frame(step=self.state.step, time=self.state.time_host(), layers=layers,
+                     ledger=self.mass_ledger(self._mass_start))
 
     def output_info(self) -> OutputInfo:
         m = self.model
@@ -330,7 +333,6 @@ class Simulation:
                        "{desc}: {percentage:3.0f}%|{bar}| t={n:.4g}/{total:.4g} s [{elapsed}<{remaining}]")
         t0 = time.perf_counter()
         steps0 = self.state.step
-        ledger0 = self.layer_masses()
         written = 0
         try:
             first = self.frame()
@@ -357,7 +359,7 @@ class Simulation:
                           particles={n: lm.count for n, lm in self.model.layers.items()},
                           wall_particles=self.model.walls.count, steps=self.state.step - steps0,
                           sim_time=self.state.time_host(), wall_time=time.perf_counter() - t0, frames=written,
-                          outputs=paths, ledger=self.mass_ledger(ledger0))
+                          outputs=paths, ledger=self.mass_ledger(self._mass_start))
 
 
 def _bar_to(bar, t):

@@ -74,3 +74,8 @@ class Frame:
     (N, k) (for instance a stress tensor as (N, 9)); writers must carry every
     field they are given, not only the known ones.
     """
+    ledger: dict[str, dict[str, float]] = field(default_factory=dict)
+    """Mass ledger per layer at this frame: layer name -> ``start`` (mass at the run's
+    start), ``stored`` (mass now), ``in`` and ``out`` (mass that entered / left through
+    boundaries since the start) [kg, per metre of depth in 2-D]; stored = start + in - out.
+    May be empty (a writer then writes none)."""

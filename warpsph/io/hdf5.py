@@ -14,6 +14,8 @@ Layout of a file written by :class:`RecorderHDF5`::
     /particles/<layer>/<field>/value  (F, N, ...)  one frame per chunk
     /particles/<layer>/<field>/step   (F,) int64
     /particles/<layer>/<field>/time   (F,) float64
+    /observables/ledger/<layer>/{start,stored,in,out}  (F,) float64  mass ledger per
+                                    frame [kg] (attrs: first_frame), when frames carry one
 
 A field group carries the attribute ``first_frame``: the index of the frame in
 which the field first appeared (0 unless the solver added it later), so row
@@ -44,6 +46,9 @@ LIBVER = ("v110", "v114")
 
 RESERVED_PARAMETERS = ("scene_toml", "dim", "frames_per_second")
 """Attributes of ``/parameters`` that are not ``OutputInfo.attributes`` entries."""
+
+LEDGER_KEYS = ("start", "stored", "in", "out")
+"""Entries of a layer's mass ledger (Frame.ledger), one dataset each."""
 
 LAYER_CONSTANTS = ("phase", "particle_count", "particle_radius", "particle_mass",
                    "smoothing_length")
@@ -125,6 +130,7 @@ class RecorderHDF5:
         self._field_groups: dict[str, dict[str, str]] = {
             layer.name: {} for layer in info.layers}
         self._row_shapes: dict[tuple[str, str], tuple] = {}
+        self._ledger_layers: set[str] = set()
         clash = set(RESERVED_PARAMETERS) & set(info.attributes)
         if clash:
             raise ValueError(f"OutputInfo.attributes may not use the reserved names "
@@ -163,6 +169,7 @@ class RecorderHDF5:
         frames.create_dataset("time", shape=(0,), maxshape=(None,), chunks=(1024,),
                               dtype=np.float64)
         file.create_group("particles", track_order=True)
+        file.create_group("observables")
 
     def _checked_layers(self, frame: Frame) -> dict[str, dict[str, np.ndarray]]:
         """The frame's arrays, checked against ``info``: layer name -> field -> array."""
@@ -198,14 +205,23 @@ class RecorderHDF5:
             layers[layer.name] = fields
         return layers
 
-    def _create_fields(self, new: list[tuple[str, str, np.ndarray]]) -> None:
-        """Create the datasets of fields seen for the first time, then (re)enter SWMR.
+    def _create_fields(self, new: list[tuple[str, str, np.ndarray]], new_ledger=()) -> None:
+        """Create the datasets of fields (and ledgers) seen for the first time, then (re)enter SWMR.
 
         No object can be created in SWMR mode, so the file is closed and reopened.
         """
         if self._file is not None:
             self._file.close()
         self._file = h5py.File(self.path, "a", libver=LIBVER)
+        for layer_name in new_ledger:
+            if layer_name not in self._layer_groups:
+                raise ValueError(f"frame ledger has layer {layer_name!r} not in OutputInfo")
+            group = self._file.require_group("observables/ledger").create_group(self._layer_groups[layer_name])
+            group.attrs["name"] = layer_name
+            group.attrs["first_frame"] = self.frame_count
+            for key in LEDGER_KEYS:
+                group.create_dataset(key, shape=(0,), maxshape=(None,), chunks=(1024,), dtype=np.float64)
+            self._ledger_layers.add(layer_name)
         particles = self._file["particles"]
         for layer_name, name, value in new:
             link = self._layer_groups[layer_name]
@@ -240,8 +256,9 @@ class RecorderHDF5:
                for layer_name, fields in layers.items()
                for name, value in fields.items()
                if name not in self._field_groups[layer_name]]
-        if new or self._file is None:
-            self._create_fields(new)
+        new_ledger = [name for name in frame.ledger if name not in self._ledger_layers]
+        if new or new_ledger or self._file is None:
+            self._create_fields(new, new_ledger)
         particles = self._file["particles"]
         for layer_name, fields in layers.items():
             layer_group = particles[self._layer_groups[layer_name]]
@@ -250,6 +267,10 @@ class RecorderHDF5:
                 _append(group["value"], value)
                 _append(group["step"], frame.step)
                 _append(group["time"], frame.time)
+        for layer_name, entries in frame.ledger.items():
+            group = self._file[f"observables/ledger/{self._layer_groups[layer_name]}"]
+            for key in LEDGER_KEYS:
+                _append(group[key], float(entries[key]))
         # The frame index goes last: a frame counts only once all its data is in.
         _append(self._file["frames/step"], frame.step)
         _append(self._file["frames/time"], frame.time)
@@ -402,6 +423,9 @@ class Run:
     """Simulated time of every frame [s], (F,) float64."""
     steps: np.ndarray
     """Solver step of every frame, (F,) int64."""
+    ledgers: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    """Mass ledger per layer: layer name -> ``start``/``stored``/``in``/``out`` arrays
+    [kg], one entry per frame from the layer's first ledger on (empty if none was written)."""
     _groups: dict = field(default_factory=dict, repr=False)
     # layer name -> (layer group path, field name -> (field group path, first_frame))
 
@@ -464,6 +488,11 @@ def load_h5(path) -> Run:
                     fields[_python_value(field_group.attrs["name"])] = (
                         field_group.name, int(field_group.attrs["first_frame"]))
             groups[name] = (f"/particles/{link}", fields)
+        ledgers = {}
+        n_frames = len(file["frames/time"])
+        for group in file.get("observables/ledger", {}).values():
+            rows = max(n_frames - int(group.attrs["first_frame"]), 0)
+            ledgers[_python_value(group.attrs["name"])] = {key: group[key][:rows] for key in LEDGER_KEYS}
         # With a killed writer a field may hold one row more than the index: the
         # index is written last, so it bounds the complete frames.
         return Run(
@@ -477,5 +506,6 @@ def load_h5(path) -> Run:
             wall_radius=float(_python_value(file["walls"].attrs["radius"])),
             times=file["frames/time"][:],
             steps=file["frames/step"][:],
+            ledgers=ledgers,
             _groups=groups,
         )
