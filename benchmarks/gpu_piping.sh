@@ -23,7 +23,7 @@ case ${1:-sweep} in
     for f in "$OUT"/sweep/*.txt; do echo "$(basename "$f"): $(tail -n 1 "$f")"; done ;;
   compare)
     t0=$(date +%s)
-    timeout "$T" python3 -m warpsph.cli piping --device cuda:0 --dx ${DX:-0.00135} --t-end ${TEND:-2.0} \
+    timeout "$T" python3 -m warpsph.cli piping --device cuda:0 --dx ${DX:-0.00125} --t-end ${TEND:-2.0} \
       --out "$OUT/piping" --quiet 2>&1 | tee "$OUT/piping.txt"
     echo "piping wall $(( $(date +%s) - t0 )) s"
     rm -f "$OUT"/piping/*/*.xmf

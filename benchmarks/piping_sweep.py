@@ -22,7 +22,7 @@ import numpy as np
 import warp as wp
 
 import warpsph
-from warpsph.piping import PileGeometry, max_ramp_head, prism_heave, ramp_scene, reference_critical_head
+from warpsph.piping import PileGeometry, check_lattice, max_ramp_head, prism_heave, ramp_scene, reference_critical_head
 from warpsph.reservoir import free_water_heads
 from warpsph.simulation import Simulation
 
@@ -47,6 +47,7 @@ def main(argv=None):
     if args.dx:
         sc.solver.dx = args.dx
     dx = sc.solver.dx
+    check_lattice(sc)
     ref = reference_critical_head(sc)
     if args.mode == "ramp":
         h0 = args.h_start or 0.6 * ref

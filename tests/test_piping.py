@@ -78,3 +78,22 @@ def test_default_ramp_fits_the_reservoir():
     assert r.reservoir.level_end >= 0.15 + 3 * sc.solver.dx
     with pytest.raises(ConfigError, match="--h-end"):
         ramp_scene(sc, h0, 1.001 * hmax, 1.0)
+
+
+def test_pile_faces_must_lie_on_lattice_lines(capsys):
+    """dx = 10 mm puts a particle column on the pile's downstream face (x = 0.205 m) in the
+    built-in tanks: measured, that column is pushed off the face and reads as heave at any
+    head. The tools refuse such a dx, naming the field; dx = 5/n mm passes."""
+    from warpsph.piping import check_lattice
+
+    sc = warpsph.builtin_scene("sheet-pile-loose")
+    for dx in (0.005, 0.0025, 0.00125):
+        sc.solver.dx = dx
+        check_lattice(sc)
+    sc.solver.dx = 0.01
+    with pytest.raises(ConfigError, match=r"solver\.dx = 0\.01: the pile face x = 0\.205"):
+        check_lattice(sc)
+    assert cli.main(["critical-head", "sheet-pile-loose", "--dx", "0.01", "--quiet"]) == 2
+    assert "solver.dx = 0.01" in capsys.readouterr().err
+    assert cli.main(["piping", "--dx", "-1", "--quiet"]) == 2
+    assert "--dx = -1" in capsys.readouterr().err

@@ -165,7 +165,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--device", default="cpu", help="cpu (default), cuda or cuda:N")
     s.add_argument("--t-end", type=float, default=None, help="end time [s] of both runs (default: the scenes')")
     s.add_argument("--dx", type=float, default=None, help="particle spacing [m] of both runs (default: the "
-                   "scenes', 5 mm; 1.35 mm gives 1e5 particles)")
+                   "scenes', 5 mm; 1.25 mm gives 1.3e5 particles; dx must divide the pile's 5 mm)")
     s.add_argument("--quiet", action="store_true", help="no progress bars")
     s.add_argument("--verbose", action="store_true", help="show Warp's messages")
     s.set_defaults(func=_cmd_piping)

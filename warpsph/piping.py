@@ -47,6 +47,21 @@ class PileGeometry:
         return cls(W=W, T=T, x_p=pl.p0[0] - lo, D=T - tip, thickness=pl.thickness)
 
 
+def check_lattice(scene) -> None:
+    """The pile's two faces must lie on lattice lines (whole multiples of dx from the soil
+    block's left edge), so that the particle columns next to the pile sit dx/2 from its
+    faces as at every other wall. Otherwise a column can start on a face (dx = 10 mm in the
+    built-in tanks: it is pushed off and reads as heave). Raises ConfigError naming solver.dx."""
+    geom = PileGeometry.from_scene(scene)
+    dx = scene.solver.dx
+    for face in (geom.x_p - 0.5 * geom.thickness, geom.x_p + 0.5 * geom.thickness):
+        k = face / dx
+        if abs(k - round(k)) > 1e-4:
+            raise ConfigError(f"solver.dx = {dx:g}: the pile face x = {face:g} m (from the soil's left edge) is "
+                              f"not a whole number of dx; use a dx that divides {geom.thickness:g} m and "
+                              f"{geom.x_p - 0.5 * geom.thickness:g} m (e.g. {geom.thickness:g}/n)")
+
+
 def reference_field(geom: PileGeometry, dx: float):
     """The Laplace head field (per unit H) of the scene's geometry, on a grid that fits it."""
     from .seepage import solve_sheet_pile  # noqa: PLC0415
@@ -170,6 +185,7 @@ def critical_head(scene, device=None, threshold: float | None = None, stop_at_on
     if res is None or res.level_end is None or res.level_end >= res.level:  # (see ramp_scene)
         raise ConfigError(f"scene {scene.scene.name!r}: critical-head needs a [reservoir] with a ramp "
                           "(level_end < level, ramp_time > 0)")
+    check_lattice(scene)
     geom = PileGeometry.from_scene(scene)
     dx = scene.solver.dx
     threshold = dx if threshold is None else threshold
@@ -218,6 +234,7 @@ def compare_piping(out_dir: str, device=None, t_end: float | None = None, progre
             sc.solver.t_end = t_end
         if dx is not None:
             sc.solver.dx = dx
+        check_lattice(sc)
         geom = PileGeometry.from_scene(sc)
         field = field or reference_field(geom, sc.solver.dx / 2.0)
         sim = Simulation(sc, device)
