@@ -243,3 +243,54 @@ def test_soil_retained_by_thin_plate():
     sv = -mat.particle_density * G * (0.4 - x[near, 1])
     ratio = s[near, 0, 0].sum() / sv.sum()
     assert abs(ratio - 0.5) < 0.05, ratio
+
+
+def _diffusion_of(field: str):
+    """D_sigma_xx of the stress-diffusion operator in a doubly periodic block (no gravity)
+    for sigma_xx = 1 kPa f(x, y): first with zero stress gradients (the first-order
+    Molteni-Colagrossi form), then with the gradients of the first pass (the form used)."""
+    from warpsph.builder import ModelBuilder
+    from warpsph.config import MaterialSoil, SolverConfig
+    from warpsph.geometry import lattice
+    from warpsph.solver import Solver
+
+    dx, L = 0.01, 0.2
+    b = ModelBuilder(2, dx, [0, 0], [L, L], gravity=(0, 0), periodic=[True, True])
+    mat = MaterialSoil(density=2000.0, youngs_modulus=1e6, law="elastic", stress_diffusion=0.1)
+    b.add_soil(mat)
+    pts = lattice([0, 0], [L, L], dx, 2)
+    k = 2 * np.pi / L
+    if field == "long":  # wavelength 20 dx
+        f = np.sin(k * pts[:, 0]) * np.cos(k * pts[:, 1])
+    else:  # the odd-even mode
+        ij = np.round(pts[:, :2] / dx - 0.5).astype(int)
+        f = (-1.0) ** (ij[:, 0] + ij[:, 1])
+    stress = np.zeros((len(pts), 3, 3))
+    stress[:, 0, 0] = 1e3 * f
+    b.add_particles("soil", pts, np.zeros((len(pts), 2)), stress=stress)
+    model = b.finalize("cpu")
+    solver = Solver(model, SolverConfig(dx=dx, gravity=[0.0, 0.0]))
+    state = model.state()
+    lay, ls = solver.layers[0], state.layers["soil"]
+    lay.build_grid(state)
+    lay.momentum(state)  # gradients were zero: first-order form
+    first = ls.particle_stress_diffusion.numpy()[:, 0, 0].copy()
+    lay.momentum(state)  # with the gradients
+    used = ls.particle_stress_diffusion.numpy()[:, 0, 0].copy()
+    lap = 0.1 * 1.3 * dx * mat.wave_speed * (-2 * k * k) * 1e3 * f[ls.particle_id.numpy()]  # zeta h c0 lap(sigma)
+    return first, used, lap
+
+
+def test_stress_diffusion_leaves_smooth_stress_alone():
+    """The stress diffusion must damp the odd-even mode without relaxing a smooth
+    (equilibrium) stress field, or a soil under seepage creeps: the first-order form
+    is zeta h c0 lap(sigma) (checked here to 3 % against the closed form on a wave of
+    20 dx) and relaxed the stress near the sheet pile within ~0.2 s. With the gradient
+    correction (Antuono et al. 2010) the same wave is diffused 13x less (measured
+    0.077 of the first-order form; bound 0.1), and the odd-even mode, whose SPH
+    gradient is zero, exactly as much as before (ratio 1 to 1e-4)."""
+    first, used, lap = _diffusion_of("long")
+    assert np.abs(first - lap).max() < 0.03 * np.abs(lap).max()
+    assert np.abs(used).max() < 0.1 * np.abs(first).max()
+    first, used, _ = _diffusion_of("checker")
+    assert np.abs(used - first).max() < 1e-4 * np.abs(first).max()

@@ -235,8 +235,14 @@ def soil_momentum(
     h: wp.array(dtype=float),
     sigma: wp.array(dtype=wp.mat33),
     art: wp.array(dtype=wp.mat33),
+    gx: wp.array(dtype=wp.mat33),
+    gy: wp.array(dtype=wp.mat33),
+    gz: wp.array(dtype=wp.mat33),
     acc_out: wp.array(dtype=wp.vec3),
     sigma_diff_out: wp.array(dtype=wp.mat33),
+    gx_out: wp.array(dtype=wp.mat33),
+    gy_out: wp.array(dtype=wp.mat33),
+    gz_out: wp.array(dtype=wp.mat33),
 ):
     """Momentum of soil (paper eq. 6, tension-positive):
 
@@ -249,16 +255,23 @@ def soil_momentum(
     geostatic stage (Bui & Fukagawa 2013), on while damping_on[0] = 1. Wall
     neighbours carry the ghost stress, density and velocity (m_w = rho_w V_w).
 
-    Stress diffusion (optional, zeta > 0), the delta-SPH operator of Molteni &
-    Colagrossi (2009) applied to the stress, with the geostatic difference
-    removed as Fourtakas et al. (2019) do for density:
+    Stress diffusion (optional, zeta > 0), the delta-SPH operator of Antuono et
+    al. (2010) applied to the stress, with the geostatic difference removed as
+    Fourtakas et al. (2019) do for density:
 
-      D_sigma,a = zeta h_ab c0 sum_b 2 [(sigma_a - sigma_b) + rho_a (g.x_ab) K] x_ab.grad W/(r^2 + eta^2) V_b,
-      K = P + K0 (I - P)    (geostatic: sigma_a - sigma_b = -rho (g.x_ab) K, so the bracket vanishes)
+      D_sigma,a = zeta h_ab c0 sum_b 2 [dtau_ab - (G_a + G_b).x_ab / 2] x_ab.grad W/(r^2 + eta^2) V_b,
+      dtau_ab = (sigma_a - sigma_b) + rho_a (g.x_ab) K,   K = P + K0 (I - P),
+      G_a = L_a^-1 sum_b V_b (-dtau_ab) grad_a W_ab,  L_a = -sum_b V_b x_ab (x) grad_a W_ab
 
-    It damps the odd-even (checkerboard) stress mode that the SPH gradient does
-    not see; written here, where neighbour stresses are read, and applied in the
-    next rates pass. Wall ghosts take part (their stress continues the field);
+    (G: renormalised gradient of sigma - sigma_geostatic, written to g*_out and read,
+    one step later, from g*). The bracket vanishes for a geostatic field and, with
+    the gradient term, for any linear or quadratic stress field, so the operator
+    is of order h^3 grad^4 on smooth fields: it leaves the (non-geostatic)
+    equilibrium of a seepage problem alone, where the first-order form of Molteni &
+    Colagrossi (2009), zeta h c0 lap(sigma), relaxes it and the soil creeps
+    (measured: docs/THEORY.md section 8). It still damps the odd-even
+    (checkerboard) stress mode in full, whose SPH gradient is zero. Written here,
+    where neighbour stresses are read, and applied in the next rates pass. Wall ghosts take part (their stress continues the field);
     where the support is truncated (Shepard sum < 0.95, a free surface) the
     term is left out: there the one-sided sum acts as a first derivative and
     drifts the lateral stress, which no force restores.
@@ -278,6 +291,10 @@ def soil_momentum(
     shep = (m / rhoi) * cubic_w(0.0, hi, space.norm, space.dim)  # the particle's own share
     zeta = soil.diffusion * soil.c0
     sig_a = sigma[i]
+    G0 = wp.mat33(0.0)
+    G1 = wp.mat33(0.0)
+    G2 = wp.mat33(0.0)
+    Lm = wp.mat33(0.0)
     for img in range(space.image_count):
         shift = image_shift(space, xi, img)
         if not image_valid(shift):
@@ -305,8 +322,15 @@ def soil_momentum(
             if zeta > 0.0:
                 xgw = wp.dot(d, gw) / (r2 + 0.01 * hab * hab)
                 geo = (rhoi * wp.dot(soil.geo_gravity, d)) * soil.k0_tensor
-                sd += (zeta * hab * 2.0 * xgw * m / rhoj) * (sig_a - sigma[j] + geo)
-                shep += (m / rhoj) * cubic_w(r, hab, space.norm, space.dim)
+                dtau = sig_a - sigma[j] + geo
+                corr = 0.5 * ((gx[i] + gx[j]) * d[0] + (gy[i] + gy[j]) * d[1] + (gz[i] + gz[j]) * d[2])
+                vb = m / rhoj
+                sd += (zeta * hab * 2.0 * xgw * vb) * (dtau - corr)
+                shep += vb * cubic_w(r, hab, space.norm, space.dim)
+                G0 -= (vb * gw[0]) * dtau
+                G1 -= (vb * gw[1]) * dtau
+                G2 -= (vb * gw[2]) * dtau
+                Lm -= vb * wp.outer(d, gw)
         if walls_near(walls, q):
             for w in wp.hash_grid_query(walls.grid, q, space.radius):
                 d = q - walls.position[w]
@@ -327,9 +351,26 @@ def soil_momentum(
                     r = wp.sqrt(r2)
                     xgw = wp.dot(d, gw) / (r2 + 0.01 * hab * hab)
                     geo = (rhoi * wp.dot(soil.geo_gravity, d)) * soil.k0_tensor
-                    sd += (zeta * hab * 2.0 * xgw * walls.volume) * (sig_a - walls.stress[w] + geo)
-                    shep += walls.volume * cubic_w(r, hab, space.norm, space.dim)
+                    dtau = sig_a - walls.stress[w] + geo
+                    corr = gx[i] * d[0] + gy[i] * d[1] + gz[i] * d[2]  # a ghost continues the particle's gradient
+                    vw = walls.volume
+                    sd += (zeta * hab * 2.0 * xgw * vw) * (dtau - corr)
+                    shep += vw * cubic_w(r, hab, space.norm, space.dim)
+                    G0 -= (vw * gw[0]) * dtau
+                    G1 -= (vw * gw[1]) * dtau
+                    G2 -= (vw * gw[2]) * dtau
+                    Lm -= vw * wp.outer(d, gw)
     acc_out[i] = a + soil.gravity - (soil.damping * damping_on[0]) * vi
     if shep < 0.95:
         sd = wp.mat33(0.0)  # truncated support (free surface): the one-sided sum would bias sigma
     sigma_diff_out[i] = sd
+    if zeta > 0.0:
+        if space.dim == 2:
+            Lm[2, 2] = 1.0
+        inv = wp.identity(n=3, dtype=float)
+        if wp.abs(wp.determinant(Lm)) > 1.0e-3:
+            inv = wp.inverse(Lm)
+        # G_k = sum_l (L^-1)_lk G_l: grad_k of tau from the renormalised kernel gradient L^-1 grad W
+        gx_out[i] = inv[0, 0] * G0 + inv[1, 0] * G1 + inv[2, 0] * G2
+        gy_out[i] = inv[0, 1] * G0 + inv[1, 1] * G1 + inv[2, 1] * G2
+        gz_out[i] = inv[0, 2] * G0 + inv[1, 2] * G1 + inv[2, 2] * G2

@@ -121,6 +121,10 @@ class LayerState:
     particle_initial_position: wp.array = None  # for displacements
     particle_art_stress: wp.array = None  # Monaghan (2000) artificial stress R_a (mat33)
     particle_stress_diffusion: wp.array = None  # stress diffusion rate D_sigma (mat33) [Pa/s]
+    particle_stress_grad_x: wp.array = None  # d/dx of sigma - sigma_geostatic (mat33) [Pa/m], for the diffusion
+    particle_stress_grad_y: wp.array = None
+    particle_stress_grad_z: wp.array = None
+    stress_grad_prev: tuple = None  # the three gradients of the previous step (read while the new are written)
     wall_stress: wp.array = None  # ghost stress this layer sets on each wall particle
     # water only (None for soil): porosity seen from the soil layer (1 without soil)
     particle_mass: wp.array = None  # per-particle mass [kg]: n0 rho0 dx^d (set at the first initialize)
@@ -152,6 +156,10 @@ class LayerState:
             particle_initial_position=wp.array(lm.initial_position, dtype=wp.vec3, device=device) if soil else None,
             particle_art_stress=mat(n),
             particle_stress_diffusion=mat(n),
+            particle_stress_grad_x=mat(n),
+            particle_stress_grad_y=mat(n),
+            particle_stress_grad_z=mat(n),
+            stress_grad_prev=(mat(n), mat(n), mat(n)) if soil else None,
             wall_stress=mat(wall_count),
             particle_mass=None if soil else wp.full(n, lm.particle_mass, dtype=float, device=device),
             particle_porosity=None if soil else wp.ones(n, dtype=float, device=device),

@@ -281,8 +281,12 @@ class SoilLayerSolver(LayerSolver):
             return
         b = so.layers[self.name]
         m = self.model
+        grads = (b.particle_stress_grad_x, b.particle_stress_grad_y, b.particle_stress_grad_z)
+        if self.params.diffusion > 0.0:  # the pass reads last step's gradients and writes this step's
+            for prev, cur in zip(b.stress_grad_prev, grads):
+                wp.copy(prev, cur)
         wp.launch(ks.soil_momentum, dim=self.layer.count, device=m.device,
                   inputs=[m.space, self.plates, self.params, self.grid.id, self.walls(b), self.damping_on,
                           b.particle_position, b.particle_velocity, b.particle_density, b.particle_h,
-                          b.particle_stress, b.particle_art_stress],
-                  outputs=[b.particle_acceleration, b.particle_stress_diffusion])
+                          b.particle_stress, b.particle_art_stress, *b.stress_grad_prev],
+                  outputs=[b.particle_acceleration, b.particle_stress_diffusion, *grads])
