@@ -22,7 +22,8 @@ import numpy as np
 import warp as wp
 
 import warpsph
-from warpsph.piping import PileGeometry, check_lattice, max_ramp_head, prism_heave, ramp_scene, reference_critical_head
+from warpsph.piping import (PileGeometry, check_lattice, max_ramp_head, prism_base_head, prism_base_stress, prism_heave,
+                            ramp_scene, reference_critical_head)
 from warpsph.reservoir import free_water_heads
 from warpsph.simulation import Simulation
 
@@ -48,7 +49,10 @@ def main(argv=None):
         sc.solver.dx = args.dx
     dx = sc.solver.dx
     check_lattice(sc)
-    ref = reference_critical_head(sc)
+    try:
+        ref = reference_critical_head(sc)
+    except ImportError:  # no scipy on the GPU machine: pass --h-start/--h-end
+        ref = float("nan")
     if args.mode == "ramp":
         h0 = args.h_start or 0.6 * ref
         h1 = args.h_end or min(1.4 * ref, 0.999 * max_ramp_head(sc, h0))
@@ -66,7 +70,7 @@ def main(argv=None):
     n_part = sum(len(v["position"]) for v in sim.frame().layers.values())
     rec = dict(mode=args.mode, scene=args.scene, dx=dx, reference=ref, particles=n_part, device=args.device,
                gpu=wp.get_device(args.device).name, ramp_time=args.ramp_time if args.mode == "ramp" else 0.0,
-               t=[], H=[], heave=[], dmax=[], wall=[], steps=[])
+               t=[], H=[], heave=[], dmax=[], base_stress=[], base_head=[], wall=[], steps=[])
     for k in range(1, args.frames + 1):
         t = sc.solver.t_end * k / args.frames
         sim.advance_to(t)
@@ -77,11 +81,14 @@ def main(argv=None):
         rec["H"].append(hu - hd)
         rec["heave"].append(heave)
         rec["dmax"].append(float(np.abs(fr.layers["soil"]["displacement"]).max()))
+        rec["base_stress"].append(prism_base_stress(fr, geom, dx))
+        rec["base_head"].append(prism_base_head(fr, geom, dx, sc.water.density, hd))
         rec["wall"].append(time.perf_counter() - t0)
         rec["steps"].append(int(sim.state.step) if hasattr(sim.state, "step") else -1)
         with open(args.json, "w") as fh:
             json.dump(rec, fh)
         print(f"{args.scene} dx {dx:g} t {t:.3f} H {hu - hd:.4f} heave {heave * 1e3:.3f} mm "
+              f"base sigma' {rec['base_stress'][-1]:.0f} Pa h_a/H {rec['base_head'][-1] / max(hu - hd, 1e-9):.3f} "
               f"wall {rec['wall'][-1]:.0f} s", flush=True)
         if heave > stop:
             break

@@ -13,15 +13,16 @@ from warpsph.piping import PileGeometry, prism_mask, ramp_scene, reference_criti
 
 def test_geometry_and_reference_from_the_scene():
     """The built-in piping scenes' geometry, and Terzaghi's reference on the Laplace field of
-    it: the loose and dense critical heads bracket the scenes' head difference (0.21 m), and
-    their ratio is the ratio of buoyant unit weights, (1 + 0.9)/(1 + 0.6) = 1.1875."""
+    it (the pile with its 5 mm thickness, grid dx/4): the loose and dense critical heads,
+    0.2016 and 0.2394 m (0.2013 / 0.2391 at dx/8), bracket the scenes' head difference (0.22 m), and their ratio is the ratio of
+    buoyant unit weights, (1 + 0.9)/(1 + 0.6) = 1.1875."""
     loose, dense = warpsph.builtin_scene("sheet-pile-loose"), warpsph.builtin_scene("sheet-pile-dense")
     g = PileGeometry.from_scene(loose)
     assert (g.W, g.T, g.x_p, g.D) == pytest.approx((0.4, 0.15, 0.2025, 0.075))
     hl, hd = reference_critical_head(loose), reference_critical_head(dense)
-    assert hl < 0.21 < hd
+    assert hl < 0.22 < hd and hl == pytest.approx(0.2016, abs=2e-4) and hd == pytest.approx(0.2394, abs=2e-4)
     assert hd / hl == pytest.approx(1.9 / 1.6, rel=1e-9)
-    field = seepage.solve_sheet_pile(0.4, 0.15, 0.2025, 0.075, dx=0.0025)
+    field = seepage.solve_sheet_pile(0.4, 0.15, 0.2025, 0.075, dx=0.00125, thickness=0.005)
     assert hl == pytest.approx(seepage.critical_head_for_void_ratio(field, 0.075, 0.9), rel=1e-12)
 
 
@@ -40,7 +41,7 @@ def test_ramp_scene_sets_levels_and_checks_range():
     wd = 0.4 - 0.2075
     assert r.reservoir.level_end == pytest.approx(0.25 - 0.1 / (1 + wd / wu))
     assert r.block[0].hi[1] == pytest.approx(0.35) and r.solver.t_end == 1.5
-    assert sc.block[0].hi[1] == pytest.approx(0.46)  # the original is untouched
+    assert sc.block[0].hi[1] == pytest.approx(0.47)  # the original is untouched
     with pytest.raises(ConfigError, match="--h-end"):
         ramp_scene(sc, 0.1, 0.5, 1.0)  # the downstream level would fall into the soil
     with pytest.raises(ConfigError, match="h_start < h_end"):

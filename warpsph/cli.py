@@ -10,6 +10,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 
 from .params import ConfigError
@@ -72,9 +73,12 @@ def _cmd_critical_head(args) -> int:
         if args.frames < 1:
             raise ConfigError(f"--frames = {args.frames}: must be >= 1")
         scene.output.frames = args.frames
-    from .piping import critical_head, max_ramp_head, ramp_scene, reference_critical_head
+    from .piping import critical_head, max_ramp_head, ramp_scene, reference_or_nan
 
-    ref = reference_critical_head(scene)
+    ref = reference_or_nan(scene)
+    if math.isnan(ref) and (args.h_start is None or args.h_end is None):
+        raise ConfigError("--h-start and --h-end are needed: scipy (for the Laplace reference that sets "
+                          "their defaults) is not installed")
     h0 = args.h_start if args.h_start is not None else 0.6 * ref
     h1 = args.h_end
     if h1 is None:  # 1.4 x the reference, or as far as the downstream reservoir allows

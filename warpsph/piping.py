@@ -63,15 +63,17 @@ def check_lattice(scene) -> None:
 
 
 def reference_field(geom: PileGeometry, dx: float):
-    """The Laplace head field (per unit H) of the scene's geometry, on a grid that fits it."""
+    """The Laplace head field (per unit H) of the scene's geometry (the pile with its
+    thickness), on a grid that fits it."""
     from .seepage import solve_sheet_pile  # noqa: PLC0415
 
     step = dx
     for _ in range(8):  # a spacing that divides W, T, x_p and D
-        if all(abs(v / step - round(v / step)) < 1e-6 for v in (geom.W, geom.T, geom.x_p, geom.D)):
+        faces = (geom.x_p - 0.5 * geom.thickness, geom.x_p + 0.5 * geom.thickness)
+        if all(abs(v / step - round(v / step)) < 1e-6 for v in (geom.W, geom.T, geom.D, *faces)):
             break
         step /= 2.0
-    return solve_sheet_pile(geom.W, geom.T, geom.x_p, geom.D, H=1.0, dx=step)
+    return solve_sheet_pile(geom.W, geom.T, geom.x_p, geom.D, H=1.0, dx=step, thickness=geom.thickness)
 
 
 def reference_critical_head(scene, field=None) -> float:
@@ -80,8 +82,22 @@ def reference_critical_head(scene, field=None) -> float:
     from .seepage import critical_head_for_void_ratio  # noqa: PLC0415
 
     geom = PileGeometry.from_scene(scene)
-    field = field or reference_field(geom, scene.solver.dx / 2.0)
+    field = field or reference_field(geom, reference_step(scene))
     return critical_head_for_void_ratio(field, geom.D, scene.soil.void_ratio, scene.soil.specific_gravity)
+
+
+def reference_step(scene) -> float:
+    """Grid spacing of the Laplace reference: dx/4, but not below D/120 (converged there:
+    the prism head changes by 0.15 % from D/60 to D/120)."""
+    return max(scene.solver.dx / 4.0, PileGeometry.from_scene(scene).D / 120.0)
+
+
+def reference_or_nan(scene, field=None) -> float:
+    """reference_critical_head, or nan where scipy (the reference solver's) is missing."""
+    try:
+        return reference_critical_head(scene, field)
+    except ImportError:
+        return math.nan
 
 
 def prism_mask(initial_position: np.ndarray, geom: PileGeometry, dx: float) -> np.ndarray:
@@ -89,6 +105,32 @@ def prism_mask(initial_position: np.ndarray, geom: PileGeometry, dx: float) -> n
     x, y = initial_position[:, 0], initial_position[:, 1]
     x0 = geom.x_p + 0.5 * geom.thickness
     return (x >= x0) & (x <= x0 + 0.5 * geom.D) & (y > geom.T - 2.0 * dx)
+
+
+def _strip(x: np.ndarray, geom: PileGeometry) -> np.ndarray:
+    """Points over the width D/2 of Terzaghi's prism next to the downstream pile face."""
+    x0 = geom.x_p + 0.5 * geom.thickness
+    return (x >= x0) & (x <= x0 + 0.5 * geom.D)
+
+
+def prism_base_stress(frame, geom: PileGeometry, dx: float) -> float:
+    """Mean vertical effective stress (compression positive) [Pa] of the soil particles
+    that start within dx of the prism's base (y = T - D): Terzaghi's prism fails when
+    the uplift on its base equals its buoyant weight, i.e. when this falls to zero
+    (gamma' D at rest, gamma' D (1 - H/H_c) by the prism method without side friction)."""
+    s = frame.layers["soil"]
+    x0 = s["position"] - s["displacement"]
+    m = _strip(x0[:, 0], geom) & (np.abs(x0[:, 1] - (geom.T - geom.D)) < dx)
+    return float(-np.mean(s["stress"].reshape(-1, 3, 3)[m, 1, 1])) if m.any() else math.nan
+
+
+def prism_base_head(frame, geom: PileGeometry, dx: float, rho_w: float, h_d: float, g: float = 9.81) -> float:
+    """Mean excess head h_a = p/(rho_w g) + y - h_d [m] of the pore water within dx of the
+    prism's base (the SPH counterpart of SeepageField.prism_excess_head times H)."""
+    w = frame.layers["water"]
+    x, y = w["position"][:, 0], w["position"][:, 1]
+    m = _strip(x, geom) & (np.abs(y - (geom.T - geom.D)) < dx)
+    return float(np.mean(w["pressure"][m] / (rho_w * g) + y[m]) - h_d) if m.any() else math.nan
 
 
 def prism_heave(frame, geom: PileGeometry, dx: float) -> float:
@@ -210,7 +252,7 @@ def critical_head(scene, device=None, threshold: float | None = None, stop_at_on
             if stop_at_onset:
                 break
     return CriticalHeadResult(times=times, heads=heads, heaves=heaves, threshold=threshold, critical_head=h_c,
-                              onset_time=onset_t, reference=reference_critical_head(scene),
+                              onset_time=onset_t, reference=reference_or_nan(scene),
                               wall_time=_time.perf_counter() - t0)
 
 
@@ -236,25 +278,35 @@ def compare_piping(out_dir: str, device=None, t_end: float | None = None, progre
             sc.solver.dx = dx
         check_lattice(sc)
         geom = PileGeometry.from_scene(sc)
-        field = field or reference_field(geom, sc.solver.dx / 2.0)
+        if field is None:
+            try:
+                field = reference_field(geom, reference_step(sc))
+            except ImportError:  # scipy missing: no reference column, no head contours
+                field = False
         sim = Simulation(sc, device)
         summary = sim.run(out_dir=os.path.join(out_dir, name), progress=progress)
         fr = sim.frame()
         hu, hd = free_water_heads(fr, sc.reservoir, sc.solver.dx, sc.water.density, y_min=geom.T)
         heave = prism_heave(fr, geom, sc.solver.dx)
         dmax = float(np.abs(fr.layers["soil"]["displacement"]).max())
-        ref = reference_critical_head(sc, field)
+        ref = reference_critical_head(sc, field) if field else math.nan
+        gamma_d = (sc.soil.specific_gravity - 1.0) / (1.0 + sc.soil.void_ratio) * geom.D  # gamma' D / gamma_w [m]
+        fs = gamma_d / prism_base_head(fr, geom, sc.solver.dx, sc.water.density, hd)  # the prism method, SPH heads
+        base = prism_base_stress(fr, geom, sc.solver.dx) / (gamma_d * sc.water.density * 9.81)
         frames[f"{name} (e = {sc.soil.void_ratio:g})"] = fr
-        rows.append((name, sc.soil.void_ratio, hu - hd, ref, heave, dmax, summary))
-        if name.endswith("dense") and plots.available():
+        rows.append((name, sc.soil.void_ratio, hu - hd, ref, fs, base, heave, dmax, summary))
+        if name.endswith("dense") and plots.available() and field:
             plots.head_contours(fr, geom, field, hu, hd, os.path.join(out_dir, "head_dense.png"))
     if plots.available():
         plots.piping_figure(frames, geom, os.path.join(out_dir, "piping.png"), sc.solver.dx)
-    lines = ["| scene | e | H [m] | Terzaghi H_c [m] | H/H_c | prism heave [mm] | max displacement [mm] | steps | "
-             "wall [s] |", "|---|---|---|---|---|---|---|---|---|"]
-    for name, e, h, ref, heave, dmax, summ in rows:
-        lines.append(f"| {name} | {e:g} | {h:.4f} | {ref:.4f} | {h / ref:.2f} | {heave * 1e3:.2f} | {dmax * 1e3:.2f} | "
-                     f"{summ.steps} | {summ.wall_time:.0f} |")
+    lines = ["| scene | e | H [m] | Terzaghi H_c [m] | H/H_c | FS on SPH heads | base σ'/γ'D | prism heave [mm] | "
+             "max displacement [mm] | steps | wall [s] |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for name, e, h, ref, fs, base, heave, dmax, summ in rows:
+        lines.append(f"| {name} | {e:g} | {h:.4f} | {ref:.4f} | {h / ref:.2f} | {fs:.2f} | {base:.2f} | "
+                     f"{heave * 1e3:.2f} | {dmax * 1e3:.2f} | {summ.steps} | {summ.wall_time:.0f} |")
+    lines.append("\nFS on SPH heads: Terzaghi's factor of safety gamma' D/(gamma_w h_a) with h_a the SPH pore "
+                 "water's mean excess head on the prism base (< 1: the seepage lifts the prism); base σ'/γ'D: "
+                 "the soil's mean vertical effective stress on the prism base over its value at rest (0 at failure).")
     if not plots.available():
         lines.append("\n(figures skipped: matplotlib is not installed)")
     text = "\n".join(lines) + "\n"

@@ -2,8 +2,9 @@
 
 Independent of the SPH code: a cell-centred finite-volume (5-point) solution of
 Laplace's equation for the total head h = p/(rho_w g) + y - T in the soil layer
-0 <= x <= W, 0 <= y <= T (impermeable base and side walls), cut by a zero-thickness
-impermeable sheet pile on x = x_p from the surface y = T down to the tip y = T - D.
+0 <= x <= W, 0 <= y <= T (impermeable base and side walls), cut by an impermeable
+sheet pile on x = x_p from the surface y = T down to the tip y = T - D: a zero-thickness
+slit (the closed forms below) or a block of the scene's thickness (the SPH scenes' plate).
 The surface has h = H upstream (x < x_p) and h = 0 downstream (x > x_p). k is
 uniform and drops out; fluxes are per unit k and per unit width out of plane.
 
@@ -56,11 +57,17 @@ class SeepageField:
     D: float
     H: float
     dx: float
+    thickness: float = 0.0  # pile thickness [m] (0: the slit of the closed forms)
+
+    @property
+    def face(self) -> float:
+        """x of the pile's downstream face."""
+        return self.x_p + 0.5 * self.thickness
 
     @property
     def pile_column(self) -> int:
         """Index of the first cell column right (downstream) of the pile."""
-        return int(round(self.x_p / self.dx))
+        return int(round(self.face / self.dx))
 
     def head_at(self, xq, yq):
         """Bilinear interpolation of the cell values (linear extrapolation in the edge half-cells).
@@ -89,15 +96,15 @@ class SeepageField:
         return float(self.h[-1, self.pile_column] / (0.5 * self.dx))
 
     def prism_excess_head(self, width=None) -> float:
-        """Mean head h_a on the base of Terzaghi's prism: y = T - D, x in [x_p, x_p + width].
+        """Mean head h_a on the base of Terzaghi's prism: y = T - D, x in [face, face + width].
 
         width defaults to D/2 (Terzaghi 1943). The interpolant is piecewise linear along the line,
         so the trapezoid rule over the cell-centre break points is exact. Infinite depth: 0.354 H.
         """
         width = 0.5 * self.D if width is None else float(width)
-        if not 0.0 < width <= self.W - self.x_p:
-            raise ValueError(f"width must be in (0, W - x_p], got {width}")
-        a, b = self.x_p, self.x_p + width
+        if not 0.0 < width <= self.W - self.face:
+            raise ValueError(f"width must be in (0, W - face], got {width}")
+        a, b = self.face, self.face + width
         xs = np.unique(np.concatenate([[a, b], self.x[(self.x > a) & (self.x < b)]]))
         hs = self.head_at(xs, np.full_like(xs, self.T - self.D))
         return float(np.sum(0.5 * (hs[1:] + hs[:-1]) * np.diff(xs)) / width)
@@ -108,7 +115,8 @@ class SeepageField:
         Face flux 2 (h_b - h_c) (half-cell ghost formula times face length dx, divided by dx).
         """
         top, ip = self.h[-1], self.pile_column
-        return float(np.sum(2.0 * (self.H - top[:ip]))), float(np.sum(2.0 * top[ip:]))
+        i_lo = int(round((self.x_p - 0.5 * self.thickness) / self.dx))
+        return float(np.sum(2.0 * (self.H - top[:i_lo]))), float(np.sum(2.0 * top[ip:]))
 
 
 def _cells(value, dx, name):
@@ -118,8 +126,13 @@ def _cells(value, dx, name):
     return int(round(n))
 
 
-def solve_sheet_pile(W, T, x_p, D, H=1.0, dx=None) -> SeepageField:
-    """Solve steady seepage under the sheet pile (see module doc); dx defaults to D/10."""
+def solve_sheet_pile(W, T, x_p, D, H=1.0, dx=None, thickness=0.0) -> SeepageField:
+    """Solve steady seepage under the sheet pile (see module doc); dx defaults to D/10.
+
+    thickness > 0: the pile is the impermeable block x_p -/+ thickness/2, T - D <= y <= T
+    (its faces must lie on cell faces); 0 (default) is the zero-thickness slit of the
+    closed forms. Cells inside the pile are not unknowns; they are filled, for
+    interpolation only, with the value of the nearest soil cell of their side."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.linalg import spsolve
 
@@ -133,26 +146,37 @@ def solve_sheet_pile(W, T, x_p, D, H=1.0, dx=None) -> SeepageField:
     dx = D / 10.0 if dx is None else dx
     if not dx > 0:
         raise ValueError(f"dx must be > 0, got {dx}")
+    if not 0.0 <= thickness < min(x_p, W - x_p):
+        raise ValueError(f"thickness must be in [0, {min(x_p, W - x_p)}), got {thickness}")
     nx, ny = _cells(W, dx, "W"), _cells(T, dx, "T")
-    ip, nd = _cells(x_p, dx, "x_p"), _cells(D, dx, "D")
+    nd = _cells(D, dx, "D")
+    i_lo = _cells(x_p - 0.5 * thickness, dx, "x_p - thickness/2")
+    i_hi = _cells(x_p + 0.5 * thickness, dx, "x_p + thickness/2")
 
     idx = np.arange(nx * ny).reshape(ny, nx)
     cx = np.ones((ny, nx - 1))  # face between columns i and i+1
-    cx[ny - nd:, ip - 1] = 0.0  # the pile: rows with centres above the tip
+    cx[ny - nd:, i_lo - 1:i_hi] = 0.0  # the pile's faces (and inside it): rows with centres above the tip
     cy = np.ones((ny - 1, nx))  # face between rows j and j+1
+    cy[ny - nd - 1:, i_lo:i_hi] = 0.0  # the pile's bottom and inside
     a, b = [idx[:, :-1].ravel(), idx[:-1, :].ravel()], [idx[:, 1:].ravel(), idx[1:, :].ravel()]
     c = [cx.ravel(), cy.ravel()]
     a, b, c = np.concatenate(a), np.concatenate(b), np.concatenate(c)
     diag = np.bincount(a, c, nx * ny) + np.bincount(b, c, nx * ny)
     rhs = np.zeros(nx * ny)
-    diag[idx[-1]] += 2.0  # surface faces, half-cell ghost conductance
-    rhs[idx[-1, :ip]] = 2.0 * H
+    diag[idx[-1, :i_lo]] += 2.0  # surface faces, half-cell ghost conductance
+    diag[idx[-1, i_hi:]] += 2.0
+    rhs[idx[-1, :i_lo]] = 2.0 * H
+    diag[idx[ny - nd:, i_lo:i_hi].ravel()] = 1.0  # pile cells: h = 0, decoupled
     rows = np.concatenate([a, b, np.arange(nx * ny)])
     cols = np.concatenate([b, a, np.arange(nx * ny)])
     A = coo_matrix((np.concatenate([-c, -c, diag]), (rows, cols)), shape=(nx * ny,) * 2).tocsr()
     h = spsolve(A, rhs).reshape(ny, nx)
+    if i_hi > i_lo:  # fill the pile cells from their side, for head_at near the faces
+        mid = (i_lo + i_hi) // 2
+        h[ny - nd:, i_lo:mid] = h[ny - nd:, i_lo - 1:i_lo]
+        h[ny - nd:, mid:i_hi] = h[ny - nd:, i_hi:i_hi + 1]
     x, y = (np.arange(nx) + 0.5) * dx, (np.arange(ny) + 0.5) * dx
-    return SeepageField(x, y, h, float(W), float(T), float(x_p), float(D), float(H), float(dx))
+    return SeepageField(x, y, h, float(W), float(T), float(x_p), float(D), float(H), float(dx), float(thickness))
 
 
 def terzaghi_critical_head(field, D, gamma_sub, gamma_w=9810.0) -> float:
