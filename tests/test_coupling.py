@@ -94,9 +94,12 @@ def test_sheet_pile_seepage_head_field(device):
     """Case 11: seepage under a sheet pile through a rigid sand, head field against the
     independent Laplace solution of the same geometry (warpsph.seepage). The head is
     normalised by the reservoirs' measured heads, phi = (h - h_d)/(h_u - h_d) with
-    h = p/(rho_w g) + y. Measured at dx = 5 mm (D/dx = 15): RMS of phi - phi_ref over the
-    pore water 1.75 % at t = 0.3 s, 1.6 % at 0.4 s (3.4 % at dx = 10 mm), tip head 0.500
-    against 0.501 at 0.3 s (0.487 at 0.4 s). Bounds: RMS 3 %, tip head within 0.05."""
+    h = p/(rho_w g) + y; the reference has the plate's 5 mm thickness. Measured at dx = 5 mm
+    (D/dx = 15): RMS of phi - phi_ref over the pore water 1.57 % at t = 0.3 s, 1.93 % at
+    0.4 s (3.4 % at dx = 10 mm), tip head 0.478 against 0.501 at 0.3 s; the mean head on
+    the base of Terzaghi's prism (what sets the critical head) 0.305 against 0.323, 5.5 %
+    low (the soil-surface pore-pressure bias, docs/THEORY.md section 10). Bounds: RMS 3 %,
+    tip head within 0.05, prism head within 0.03 (the field's RMS bound)."""
     from warpsph import seepage
 
     sc = warpsph.builtin_scene("sheet-pile-seepage")
@@ -109,10 +112,14 @@ def test_sheet_pile_seepage_head_field(device):
     dn = (x > 0.22) & (y > 0.152) & (y < 0.16)  # free water downstream
     hu, hd = np.median(head[up]), np.median(head[dn])
     assert abs((hu - hd) - 0.08) < 0.004  # the levels barely moved: ~ 0.08 m apart
-    ref = seepage.solve_sheet_pile(0.4, 0.15, 0.2025, 0.075, H=1.0, dx=0.0025)
+    ref = seepage.solve_sheet_pile(0.4, 0.15, 0.2025, 0.075, H=1.0, dx=0.0025, thickness=0.005)
     phi = (head - hd) / (hu - hd)
     pores = (y < 0.14) & (np.abs(x - 0.2025) > sc.solver.dx)
     rms = float(np.sqrt(np.mean((phi[pores] - ref.head_at(x[pores], y[pores])) ** 2)))
     tip = (np.abs(x - 0.2025) < 1.6 * sc.solver.dx) & (y < 0.075) & (y > 0.075 - 1.6 * sc.solver.dx)
     assert rms < 0.03, rms
     assert abs(phi[tip].mean() - ref.tip_head) < 0.05, (phi[tip].mean(), ref.tip_head)
+    from warpsph.piping import PileGeometry, prism_base_head
+
+    ha = prism_base_head(sim.frame(), PileGeometry.from_scene(sc), sc.solver.dx, 1000.0, hd) / (hu - hd)
+    assert abs(ha - ref.prism_excess_head()) < 0.03, (ha, ref.prism_excess_head())
