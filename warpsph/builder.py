@@ -358,6 +358,8 @@ def _plates_struct(plates: list, dim: int, device) -> Plates:
     arr = lambda attr: wp.array(np.array([getattr(p, attr) for p in plates]).reshape(-1, 3), dtype=wp.vec3,
                                 device=device)
     out.p0, out.u, out.v, out.normal = arr("p0"), arr("u"), arr("v"), arr("normal")
+    out.half = wp.array(np.array([0.5 * float(getattr(p, "thickness", 0.0)) for p in plates], np.float32),
+                        dtype=float, device=device)
     out.count = len(plates)
     out.planar = int(dim == 2)
     return out

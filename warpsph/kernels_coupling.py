@@ -25,7 +25,8 @@ from __future__ import annotations
 
 import warp as wp
 
-from .kernels_space import Plates, Space, Walls, image_shift, image_valid, plate_blocks, plate_side_sees, walls_near
+from .kernels_space import (Plates, Space, Walls, image_shift, image_valid, plate_blocks, plate_ghost_seen,
+                            plate_side_sees, walls_near)
 from .smoothing import cubic_f, cubic_w
 
 wp.set_module_options({"enable_backward": False})
@@ -161,7 +162,7 @@ def water_porosity(
                 d = q - walls.position[w]
                 r2 = wp.dot(d, d)
                 hab = 0.5 * (hi + cp.h0)
-                if r2 >= 4.0 * hab * hab or not plate_side_sees(plates, walls.side[w], xi):
+                if r2 >= 4.0 * hab * hab or not plate_ghost_seen(plates, walls.side[w], xi, walls.position[w]):
                     continue
                 r = wp.sqrt(r2)
                 phi += walls.volume * sol * cubic_w(r, hab, space.norm, space.dim)
@@ -233,7 +234,7 @@ def soil_coupling(
                 d = q - water_walls.position[w]
                 r2 = wp.dot(d, d)
                 hab = 0.5 * (hi + cp.h0)
-                if r2 >= 4.0 * hab * hab or not plate_side_sees(plates, water_walls.side[w], xi):
+                if r2 >= 4.0 * hab * hab or not plate_ghost_seen(plates, water_walls.side[w], xi, water_walls.position[w]):
                     continue
                 pw = water_walls.pressure[w] / water_walls.porosity[w]
                 r = wp.sqrt(r2)
@@ -298,7 +299,7 @@ def water_drag(
                 d = q - walls.position[w]
                 r2 = wp.dot(d, d)
                 hab = 0.5 * (hi + cp.h0)
-                if r2 >= 4.0 * hab * hab or not plate_side_sees(plates, walls.side[w], xi):
+                if r2 >= 4.0 * hab * hab or not plate_ghost_seen(plates, walls.side[w], xi, walls.position[w]):
                     continue
                 s += (walls.volume * cubic_w(wp.sqrt(r2), hab, space.norm, space.dim)) * (ui - walls.velocity[w])
     acc[i] = ai - drag_chi(cp, n[i], dt) * s

@@ -97,7 +97,7 @@ def soil_rates_and_stress(
                 d = q - walls.position[w]
                 r2 = wp.dot(d, d)
                 hab = 0.5 * (hi + soil.h0)
-                if not wall_in_reach(plates, walls.side[w], xi, r2, hab):
+                if not wall_in_reach(plates, walls.side[w], xi, walls.position[w], r2, hab):
                     continue
                 gw = cubic_f(wp.sqrt(r2), hab, space.norm, space.dim) * d
                 L += walls.volume * wp.outer(walls.ghost_velocity[w] - vi, gw)
@@ -336,7 +336,7 @@ def soil_momentum(
                 d = q - walls.position[w]
                 r2 = wp.dot(d, d)
                 hab = 0.5 * (hi + soil.h0)
-                if not wall_in_reach(plates, walls.side[w], xi, r2, hab):
+                if not wall_in_reach(plates, walls.side[w], xi, walls.position[w], r2, hab):
                     continue
                 rhow = walls.density[w]
                 gw = cubic_f(wp.sqrt(r2), hab, space.norm, space.dim) * d

@@ -38,6 +38,7 @@ class Plates:
     u: wp.array(dtype=wp.vec3)
     v: wp.array(dtype=wp.vec3)
     normal: wp.array(dtype=wp.vec3)
+    half: wp.array(dtype=float)  # half the thickness [m]
     count: int
     planar: int  # 1 in 2-D: the b-range is not checked
 
@@ -138,11 +139,35 @@ def pair_in_reach(plates: Plates, xa: wp.vec3, xb: wp.vec3, r2: float, hab: floa
 
 
 @wp.func
-def wall_in_reach(plates: Plates, side_tag: int, x: wp.vec3, r2: float, hab: float) -> bool:
-    """A wall particle inside the support 2 h_ab whose side the point x is on."""
+def plate_ghost_seen(plates: Plates, side_tag: int, x: wp.vec3, xw: wp.vec3) -> bool:
+    """Whether a point x sees the wall particle at xw with this side tag: its side
+    (plate_side_sees) and, for a plate ghost past the plate's far face (outside the
+    plate's thickness, in the other side's region), only through the plate. A thin plate's ghosts reach past its far face into the
+    other side's region; a point below the tip would otherwise see them and the
+    real particles there both (double support: the particle under the tip was pushed
+    down ~1.7 mm in 0.3 s with no seepage)."""
+    if side_tag < 0:
+        return True
+    if not plate_side_sees(plates, side_tag, x):
+        return False
+    k = side_tag // 2
+    sw = wp.dot(xw - plates.p0[k], plates.normal[k])
+    far = float(0.0)  # how far the ghost lies past the plate's far face (for x's side)
+    if side_tag % 2 == 0:
+        far = -sw - plates.half[k]
+    else:
+        far = sw - plates.half[k]
+    if far > 1.0e-6 * plates.half[k]:
+        return plate_blocks(plates, x, xw)
+    return True
+
+
+@wp.func
+def wall_in_reach(plates: Plates, side_tag: int, x: wp.vec3, xw: wp.vec3, r2: float, hab: float) -> bool:
+    """A wall particle (at xw) inside the support 2 h_ab that the point x sees (plate_ghost_seen)."""
     if r2 >= 4.0 * hab * hab:
         return False
-    return plate_side_sees(plates, side_tag, x)
+    return plate_ghost_seen(plates, side_tag, x, xw)
 
 
 @wp.struct

@@ -11,7 +11,7 @@ from __future__ import annotations
 import warp as wp
 
 from .kernels_space import (Plates, Space, Walls, image_shift, image_valid, pair_in_reach, plate_blocks,
-                            plate_side_sees, wall_in_reach, walls_near, wrap_periodic)
+                            plate_ghost_seen, plate_side_sees, wall_in_reach, walls_near, wrap_periodic)
 from .smoothing import cubic_f, cubic_w
 
 wp.set_module_options({"enable_backward": False})
@@ -173,7 +173,7 @@ def water_continuity(
                 d = q - walls.position[w]
                 r2 = wp.dot(d, d)
                 hab = 0.5 * (hi + wat.h0)
-                if not wall_in_reach(plates, walls.side[w], xi, r2, hab):
+                if not wall_in_reach(plates, walls.side[w], xi, walls.position[w], r2, hab):
                     continue
                 f = cubic_f(wp.sqrt(r2), hab, space.norm, space.dim)
                 dr += walls.porosity[w] * wat.rho0 * walls.volume * wp.dot(vi - walls.velocity[w], f * d)
@@ -246,7 +246,7 @@ def water_density_summation(
                 r = wp.length(d)
                 hab = 0.5 * (hi + wat.h0)
                 if r < 2.0 * hab:
-                    if plate_side_sees(plates, walls.side[w], xi):
+                    if plate_ghost_seen(plates, walls.side[w], xi, walls.position[w]):
                         s += walls.porosity[w] * wat.rho0 * walls.volume * cubic_w(r, hab, space.norm, space.dim)
     rho_out[i] = s
     p_out[i] = tait_pressure(s / poro[i], wat)
@@ -404,7 +404,7 @@ def water_momentum(
                 d = q - walls.position[w]
                 r2 = wp.dot(d, d)
                 hab = 0.5 * (hi + wat.h0)
-                if not wall_in_reach(plates, walls.side[w], xi, r2, hab):
+                if not wall_in_reach(plates, walls.side[w], xi, walls.position[w], r2, hab):
                     continue
                 rhow = walls.density[w]
                 mw = rhow * walls.volume
