@@ -13,9 +13,10 @@ case ${1:-sweep} in
     python3 benchmarks/piping_sweep.py hold sheet-pile-loose --t-end 0.002 --frames 1 --json "$OUT/sweep/warm.json" > "$OUT/sweep/warm.txt" 2>&1
     s() { local name=$1; shift; timeout "$T" python3 benchmarks/piping_sweep.py "$@" --json "$OUT/sweep/$name.json" > "$OUT/sweep/$name.txt" 2>&1 & }
     for sc in loose dense; do
-      s ramp6_5mm_$sc ramp sheet-pile-$sc --dx 0.005 --ramp-time 6 --frames 60
-      s ramp3_5mm_$sc ramp sheet-pile-$sc --dx 0.005 --ramp-time 3 --frames 60
-      s ramp6_2p5mm_$sc ramp sheet-pile-$sc --dx 0.0025 --ramp-time 6 --frames 60
+      if [ $sc = loose ]; then hr="--h-start 0.12 --h-end 0.28"; else hr="--h-start 0.14 --h-end 0.30"; fi
+      s ramp4_5mm_$sc ramp sheet-pile-$sc --dx 0.005 --ramp-time 4 --frames 80 $hr
+      s ramp2_5mm_$sc ramp sheet-pile-$sc --dx 0.005 --ramp-time 2 --frames 80 $hr
+      s ramp3_2p5mm_$sc ramp sheet-pile-$sc --dx 0.0025 --ramp-time 3 --frames 60 $hr
       s hold_2p5mm_$sc hold sheet-pile-$sc --dx 0.0025 --t-end 3 --frames 30
       s hold_5mm_$sc hold sheet-pile-$sc --dx 0.005 --t-end 4 --frames 40
     done
