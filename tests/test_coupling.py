@@ -95,11 +95,12 @@ def test_sheet_pile_seepage_head_field(device):
     independent Laplace solution of the same geometry (warpsph.seepage). The head is
     normalised by the reservoirs' measured heads, phi = (h - h_d)/(h_u - h_d) with
     h = p/(rho_w g) + y; the reference has the plate's 5 mm thickness. Measured at dx = 5 mm
-    (D/dx = 15): RMS of phi - phi_ref over the pore water 1.57 % at t = 0.3 s, 1.93 % at
-    0.4 s (3.4 % at dx = 10 mm), tip head 0.478 against 0.501 at 0.3 s; the mean head on
-    the base of Terzaghi's prism (what sets the critical head) 0.305 against 0.323, 5.5 %
-    low (the soil-surface pore-pressure bias, docs/THEORY.md section 10). Bounds: RMS 3 %,
-    tip head within 0.05, prism head within 0.03 (the field's RMS bound)."""
+    (D/dx = 15): RMS of phi - phi_ref over the pore water 2.28 % at t = 0.3 s, 2.31 % at
+    0.4 s, tip head 0.515 against 0.501 at 0.3 s; the mean head on the base of Terzaghi's
+    prism (what sets the critical head) 0.330 against 0.323 (+2.0 %). (Before the plate
+    ghosts past the far face were hidden from particles below the tip: RMS 1.57 %, tip
+    0.478, prism head 0.305, -5.5 %.) Bounds: RMS 3 %, tip head within 0.05, prism head
+    within 0.03 (the field's RMS bound)."""
     from warpsph import seepage
 
     sc = warpsph.builtin_scene("sheet-pile-seepage")
