@@ -294,3 +294,38 @@ def test_stress_diffusion_leaves_smooth_stress_alone():
     assert np.abs(used).max() < 0.1 * np.abs(first).max()
     first, used, _ = _diffusion_of("checker")
     assert np.abs(used - first).max() < 1e-4 * np.abs(first).max()
+
+
+def test_soil_under_a_plate_tip_stays_put():
+    """A plate (one dx thick) ending inside a geostatic soil bank: nothing loads the soil,
+    so the particles round the tip stay where they are. A thin plate's ghosts reach past
+    its far face; a particle below the tip saw those and the real particles there both
+    (double support from above). Measured after 0.3 s (dx = 10 mm, no damping): the
+    particle under the tip moved 2.9 mm down with that defect, 0.19 mm without it
+    (elsewhere < 0.1 mm). Bounds: under the tip < dx/20, within 2.5 dx of it < dx/10."""
+    from warpsph.builder import ModelBuilder
+    from warpsph.config import MaterialSoil, SolverConfig
+    from warpsph.solver import Solver
+
+    dx = 0.01
+    b = ModelBuilder(2, dx, [0, 0], [0.3, 0.3])
+    b.add_soil(MaterialSoil(void_ratio=0.6, youngs_modulus=5e6, friction_angle=40.0, dilatancy_angle=10.0,
+                            damping=0.0))
+    b.add_block("soil", [0, 0], [0.3, 0.2], k0=0.5)
+    b.add_wall_box([0, 0], [0.3, 0.3], open_sides=["y+"], slip="free-slip")
+    b.add_wall_plate([0.155, 0.1], [0.155, 0.3], thickness=dx, slip="free-slip")  # faces on lattice lines
+    model = b.finalize("cpu")
+    solver = Solver(model, SolverConfig(dx=dx))
+    state = model.state()
+    solver.initialize(state)
+    solver.set_stop_time(state, 0.3)
+    while state.time_host() < 0.3 - 1e-9:
+        for _ in range(50):
+            solver.step(state, state)
+    ls = state.layers["soil"]
+    x0 = ls.particle_initial_position.numpy()
+    u = np.linalg.norm(ls.particle_position.numpy() - x0, axis=1)
+    under = np.argmin(np.linalg.norm(x0[:, :2] - [0.155, 0.095], axis=1))
+    near = np.linalg.norm(x0[:, :2] - [0.155, 0.1], axis=1) < 2.5 * dx
+    assert u[under] < dx / 20, u[under]
+    assert u[near].max() < dx / 10, u[near].max()
