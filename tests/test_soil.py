@@ -204,6 +204,22 @@ def test_damping_ends_by_speed():
     assert ev < 0.03 and eh < 0.03, (ev, eh)
 
 
+def _run_built(builder, dx, t_end):
+    """Finalize a ModelBuilder on the CPU and step it to t_end; the state."""
+    from warpsph.config import SolverConfig
+    from warpsph.solver import Solver
+
+    model = builder.finalize("cpu")
+    solver = Solver(model, SolverConfig(dx=dx))
+    state = model.state()
+    solver.initialize(state)
+    solver.set_stop_time(state, t_end)
+    while state.time_host() < t_end - 1e-9:
+        for _ in range(50):
+            solver.step(state, state)
+    return state
+
+
 def test_soil_retained_by_thin_plate():
     """A sheet pile one dx thick retains a 0.4 m cohesionless soil bank (phi = 30 deg).
 
@@ -215,8 +231,7 @@ def test_soil_retained_by_thin_plate():
     strain of 2e-5 m / 0.2 m = 1e-4 changes stresses by E 1e-4 = 1 kPa, a third
     of sigma_v at mid-depth)."""
     from warpsph.builder import ModelBuilder
-    from warpsph.config import MaterialSoil, SolverConfig
-    from warpsph.solver import Solver
+    from warpsph.config import MaterialSoil
 
     dx = 0.025
     b = ModelBuilder(2, dx, [0, 0], [0.625, 0.6])
@@ -225,15 +240,7 @@ def test_soil_retained_by_thin_plate():
     b.add_block("soil", [0, 0], [0.3, 0.4], k0=0.5)
     b.add_wall_box([0, 0], [0.625, 0.6], open_sides=["y+"])
     b.add_wall_plate([0.3125, 0.0], [0.3125, 0.6], thickness=dx)
-    model = b.finalize("cpu")
-    solver = Solver(model, SolverConfig(dx=dx))
-    state = model.state()
-    solver.initialize(state)
-    solver.set_stop_time(state, 0.3)
-    while state.time_host() < 0.3 - 1e-9:
-        for _ in range(100):
-            solver.step(state, state)
-    ls = state.layers["soil"]
+    ls = _run_built(b, dx, 0.3).layers["soil"]
     x = ls.particle_position.numpy()
     u = x - ls.particle_initial_position.numpy()
     assert x[:, 0].max() < 0.3, "soil crossed the plate"
@@ -304,8 +311,7 @@ def test_soil_under_a_plate_tip_stays_put():
     particle under the tip moved 2.9 mm down with that defect, 0.19 mm without it
     (elsewhere < 0.1 mm). Bounds: under the tip < dx/20, within 2.5 dx of it < dx/10."""
     from warpsph.builder import ModelBuilder
-    from warpsph.config import MaterialSoil, SolverConfig
-    from warpsph.solver import Solver
+    from warpsph.config import MaterialSoil
 
     dx = 0.01
     b = ModelBuilder(2, dx, [0, 0], [0.3, 0.3])
@@ -314,15 +320,7 @@ def test_soil_under_a_plate_tip_stays_put():
     b.add_block("soil", [0, 0], [0.3, 0.2], k0=0.5)
     b.add_wall_box([0, 0], [0.3, 0.3], open_sides=["y+"], slip="free-slip")
     b.add_wall_plate([0.155, 0.1], [0.155, 0.3], thickness=dx, slip="free-slip")  # faces on lattice lines
-    model = b.finalize("cpu")
-    solver = Solver(model, SolverConfig(dx=dx))
-    state = model.state()
-    solver.initialize(state)
-    solver.set_stop_time(state, 0.3)
-    while state.time_host() < 0.3 - 1e-9:
-        for _ in range(50):
-            solver.step(state, state)
-    ls = state.layers["soil"]
+    ls = _run_built(b, dx, 0.3).layers["soil"]
     x0 = ls.particle_initial_position.numpy()
     u = np.linalg.norm(ls.particle_position.numpy() - x0, axis=1)
     under = np.argmin(np.linalg.norm(x0[:, :2] - [0.155, 0.095], axis=1))
