@@ -1,6 +1,5 @@
 """Sheet-pile piping tools (warpsph.piping) and the piping / critical-head commands."""
 
-import math
 
 import numpy as np
 import pytest
