@@ -70,7 +70,7 @@ def main(argv=None):
     n_part = sum(len(v["position"]) for v in sim.frame().layers.values())
     rec = dict(mode=args.mode, scene=args.scene, dx=dx, reference=ref, particles=n_part, device=args.device,
                gpu=wp.get_device(args.device).name, ramp_time=args.ramp_time if args.mode == "ramp" else 0.0,
-               t=[], H=[], heave=[], dmax=[], base_stress=[], base_head=[], wall=[], steps=[])
+               t=[], H=[], heave=[], dmax=[], base_stress=[], base_head=[], moved=[], wall=[], steps=[])
     for k in range(1, args.frames + 1):
         t = sc.solver.t_end * k / args.frames
         sim.advance_to(t)
@@ -83,6 +83,7 @@ def main(argv=None):
         rec["dmax"].append(float(np.abs(fr.layers["soil"]["displacement"]).max()))
         rec["base_stress"].append(prism_base_stress(fr, geom, dx))
         rec["base_head"].append(prism_base_head(fr, geom, dx, sc.water.density, hd))
+        rec["moved"].append(sim.reservoirs.moved_mass() if sim.reservoirs is not None else 0.0)  # by the reservoirs [kg]
         rec["wall"].append(time.perf_counter() - t0)
         rec["steps"].append(int(sim.state.step) if hasattr(sim.state, "step") else -1)
         with open(args.json, "w") as fh:
