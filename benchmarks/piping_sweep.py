@@ -6,9 +6,10 @@ run cut short keeps what it reached). Many of these run side by side on one GPU
     python benchmarks/piping_sweep.py hold sheet-pile-dense --dx 0.0025 --t-end 3 --json out.json
 
 ramp: the head difference ramps from 0.6 to 1.4 x Terzaghi's reference (warpsph critical-head),
-stopping once the prism heave passes --stop (default 4 dx); hold: the scene's own constant
-head for --t-end. Every frame records t, H, the prism heave, the largest soil displacement and
-the wall time.
+stopping once the prism heave passes --stop (default 4 dx); hold: a constant head (--head, or
+the scene's own) for --t-end. Every frame records t, H, the prism heave, the largest soil
+displacement, the prism-base effective stress and pore head, the reservoirs' moved mass, the
+wall time and the step count.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ import warp as wp
 
 import warpsph
 from warpsph.piping import (PileGeometry, check_lattice, max_ramp_head, prism_base_head, prism_base_stress, prism_heave,
-                            ramp_scene, reference_critical_head)
+                            ramp_scene, reference_or_nan, with_head)
 from warpsph.reservoir import free_water_heads
 from warpsph.simulation import Simulation
 
@@ -49,10 +50,7 @@ def main(argv=None):
         sc.solver.dx = args.dx
     dx = sc.solver.dx
     check_lattice(sc)
-    try:
-        ref = reference_critical_head(sc)
-    except ImportError:  # no scipy on the GPU machine: pass --h-start/--h-end
-        ref = float("nan")
+    ref = reference_or_nan(sc)  # nan without scipy: pass --h-start/--h-end
     if args.mode == "ramp":
         h0 = args.h_start or 0.6 * ref
         h1 = args.h_end or min(1.4 * ref, 0.999 * max_ramp_head(sc, h0))
@@ -61,8 +59,7 @@ def main(argv=None):
     else:
         sc.solver.t_end = args.t_end
         if args.head is not None:
-            sc = ramp_scene(sc, args.head, args.head + 1e-9, args.t_end)  # sets the upstream block
-            sc.reservoir.level_end, sc.reservoir.ramp_time = None, 0.0
+            sc = with_head(sc, args.head)
         stop = math.inf
     geom = PileGeometry.from_scene(sc)
     t0 = time.perf_counter()
@@ -83,9 +80,10 @@ def main(argv=None):
         rec["dmax"].append(float(np.abs(fr.layers["soil"]["displacement"]).max()))
         rec["base_stress"].append(prism_base_stress(fr, geom, dx))
         rec["base_head"].append(prism_base_head(fr, geom, dx, sc.water.density, hd))
-        rec["moved"].append(sim.reservoirs.moved_mass() if sim.reservoirs is not None else 0.0)  # by the reservoirs [kg]
+        moved = sim.reservoirs.moved_mass() if sim.reservoirs is not None else 0.0
+        rec["moved"].append(moved)  # mass moved by the reservoirs so far [kg]
         rec["wall"].append(time.perf_counter() - t0)
-        rec["steps"].append(int(sim.state.step) if hasattr(sim.state, "step") else -1)
+        rec["steps"].append(sim.state.step)
         with open(args.json, "w") as fh:
             json.dump(rec, fh)
         print(f"{args.scene} dx {dx:g} t {t:.3f} H {hu - hd:.4f} heave {heave * 1e3:.3f} mm "

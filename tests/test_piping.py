@@ -1,6 +1,5 @@
 """Sheet-pile piping tools (warpsph.piping) and the piping / critical-head commands."""
 
-
 import numpy as np
 import pytest
 
@@ -13,8 +12,8 @@ from warpsph.piping import PileGeometry, prism_mask, ramp_scene, reference_criti
 def test_geometry_and_reference_from_the_scene():
     """The built-in piping scenes' geometry, and Terzaghi's reference on the Laplace field of
     it (the pile with its 5 mm thickness, grid dx/4): the loose and dense critical heads,
-    0.2016 and 0.2394 m (0.2013 / 0.2391 at dx/8), bracket the scenes' head difference (0.22 m), and their ratio is the ratio of
-    buoyant unit weights, (1 + 0.9)/(1 + 0.6) = 1.1875."""
+    0.2016 and 0.2394 m (0.2013 / 0.2391 at dx/8), bracket the scenes' head difference
+    (0.22 m), and their ratio is the ratio of buoyant unit weights, (1 + 0.9)/(1 + 0.6) = 1.1875."""
     loose, dense = warpsph.builtin_scene("sheet-pile-loose"), warpsph.builtin_scene("sheet-pile-dense")
     g = PileGeometry.from_scene(loose)
     assert (g.W, g.T, g.x_p, g.D) == pytest.approx((0.4, 0.15, 0.2025, 0.075))
@@ -97,3 +96,21 @@ def test_pile_faces_must_lie_on_lattice_lines(capsys):
     assert "solver.dx = 0.01" in capsys.readouterr().err
     assert cli.main(["piping", "--dx", "-1", "--quiet"]) == 2
     assert "--dx = -1" in capsys.readouterr().err
+
+
+def test_prism_base_measures_at_rest():
+    """The prism-base diagnostics on the built-in dense scene at t = 0, where both have closed
+    forms: the soil starts from the buoyant geostatic stress, so the mean sigma'_v of the
+    particle rows within dx of y = T - D (symmetric about it) is gamma' D = (G_s - 1)/(1 + e)
+    gamma_w D = 758.7 Pa (to float32 round-off); the pore water starts hydrostatic below the
+    downstream level, so its excess head there is 0 (bound 1 mm, 0.6 % of the 0.175 m of
+    water above the base; measured 3e-6 m)."""
+    from warpsph.piping import prism_base_head, prism_base_stress
+    from warpsph.simulation import Simulation
+
+    sc = warpsph.builtin_scene("sheet-pile-dense")
+    g = PileGeometry.from_scene(sc)
+    fr = Simulation(sc, "cpu").frame()
+    gamma_d = (2.65 - 1.0) / (1.0 + 0.6) * 1000.0 * 9.81 * 0.075
+    assert prism_base_stress(fr, g, sc.solver.dx) == pytest.approx(gamma_d, rel=1e-5)
+    assert abs(prism_base_head(fr, g, sc.solver.dx, 1000.0, sc.reservoir.level)) < 1e-3

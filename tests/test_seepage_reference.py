@@ -61,6 +61,25 @@ def test_symmetry():
     assert np.abs(f.h + f.h[:, ::-1] - 2.0).max() < 1e-6  # h(x) + h(2 x_p - x) = H
 
 
+def test_thick_pile():
+    """A pile of the SPH scenes' thickness (a block of impermeable cells): the problem stays
+    antisymmetric about a centred pile, h(x) + h(W - x) = H, with tip head H/2 and equal
+    inflow and outflow (checks the blocked faces and the filled pile cells); it resists
+    more than a slit (the path is longer), so the flow is smaller; a thickness that is
+    not whole cells, or not inside the tank, is refused by name."""
+    f = solve(0.4, 0.15, 0.2, 0.075, H=1.0, dx=0.00125, thickness=0.005)
+    slit = solve(0.4, 0.15, 0.2, 0.075, H=1.0, dx=0.00125)
+    assert np.abs(f.h + f.h[:, ::-1] - 1.0).max() < 1e-9
+    assert f.tip_head == pytest.approx(0.5, abs=1e-9)
+    q_in, q_out = f.surface_flux()
+    assert abs(q_in - q_out) < 1e-8 * q_in
+    assert q_in < slit.surface_flux()[0]
+    assert f.face == pytest.approx(0.2025) and f.pile_column == 162
+    for bad in (0.003, 0.5):
+        with pytest.raises(ValueError, match="thickness"):
+            solve_sheet_pile(0.4, 0.15, 0.2, 0.075, dx=0.00125, thickness=bad)
+
+
 def test_large_domain_matches_infinite_depth():
     coarse, fine = solve(40.0, 20.0, 20.0, 1.0, dx=0.2), solve(40.0, 20.0, 20.0, 1.0, dx=0.1)
     for f in (coarse, fine):

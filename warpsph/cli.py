@@ -115,8 +115,8 @@ def _cmd_piping(args) -> int:
     wp.config.log_level = wp.LOG_INFO if args.verbose else wp.LOG_WARNING
     if args.t_end is not None and not args.t_end > 0:
         raise ConfigError(f"--t-end = {args.t_end}: must be > 0 [s]")
-    os.makedirs(args.out, exist_ok=True)
     _check_dx(args.dx)
+    os.makedirs(args.out, exist_ok=True)
     report = compare_piping(args.out, device=args.device, t_end=args.t_end, progress=not args.quiet, dx=args.dx)
     print(report)
     return 0

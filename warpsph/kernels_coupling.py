@@ -234,7 +234,8 @@ def soil_coupling(
                 d = q - water_walls.position[w]
                 r2 = wp.dot(d, d)
                 hab = 0.5 * (hi + cp.h0)
-                if r2 >= 4.0 * hab * hab or not plate_ghost_seen(plates, water_walls.side[w], xi, water_walls.position[w]):
+                xw = water_walls.position[w]
+                if r2 >= 4.0 * hab * hab or not plate_ghost_seen(plates, water_walls.side[w], xi, xw):
                     continue
                 pw = water_walls.pressure[w] / water_walls.porosity[w]
                 r = wp.sqrt(r2)

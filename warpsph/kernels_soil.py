@@ -271,9 +271,9 @@ def soil_momentum(
     Colagrossi (2009), zeta h c0 lap(sigma), relaxes it and the soil creeps
     (measured: docs/THEORY.md section 8). It still damps the odd-even
     (checkerboard) stress mode in full, whose SPH gradient is zero. Written here,
-    where neighbour stresses are read, and applied in the next rates pass. Wall ghosts take part (their stress continues the field);
-    where the support is truncated (Shepard sum < 0.95, a free surface) the
-    term is left out: there the one-sided sum acts as a first derivative and
+    where neighbour stresses are read, and applied in the next rates pass. Wall
+    ghosts take part (their stress continues the field); where the support is
+    truncated (Shepard sum < 0.95, a free surface) the term is left out: there the one-sided sum acts as a first derivative and
     drifts the lateral stress, which no force restores.
     """
     tid = wp.tid()
@@ -323,7 +323,9 @@ def soil_momentum(
                 xgw = wp.dot(d, gw) / (r2 + 0.01 * hab * hab)
                 geo = (rhoi * wp.dot(soil.geo_gravity, d)) * soil.k0_tensor
                 dtau = sig_a - sigma[j] + geo
-                corr = 0.5 * ((gx[i] + gx[j]) * d[0] + (gy[i] + gy[j]) * d[1] + (gz[i] + gz[j]) * d[2])
+                corr = 0.5 * ((gx[i] + gx[j]) * d[0] + (gy[i] + gy[j]) * d[1])
+                if space.dim == 3:
+                    corr += 0.5 * (gz[i] + gz[j]) * d[2]
                 vb = m / rhoj
                 sd += (zeta * hab * 2.0 * xgw * vb) * (dtau - corr)
                 shep += vb * cubic_w(r, hab, space.norm, space.dim)
@@ -352,7 +354,7 @@ def soil_momentum(
                     xgw = wp.dot(d, gw) / (r2 + 0.01 * hab * hab)
                     geo = (rhoi * wp.dot(soil.geo_gravity, d)) * soil.k0_tensor
                     dtau = sig_a - walls.stress[w] + geo
-                    corr = gx[i] * d[0] + gy[i] * d[1] + gz[i] * d[2]  # a ghost continues the particle's gradient
+                    corr = gx[i] * d[0] + gy[i] * d[1] + gz[i] * d[2]  # a ghost carries the particle's gradient
                     vw = walls.volume
                     sd += (zeta * hab * 2.0 * xgw * vw) * (dtau - corr)
                     shep += vw * cubic_w(r, hab, space.norm, space.dim)
@@ -373,4 +375,5 @@ def soil_momentum(
         # G_k = sum_l (L^-1)_lk G_l: grad_k of tau from the renormalised kernel gradient L^-1 grad W
         gx_out[i] = inv[0, 0] * G0 + inv[1, 0] * G1 + inv[2, 0] * G2
         gy_out[i] = inv[0, 1] * G0 + inv[1, 1] * G1 + inv[2, 1] * G2
-        gz_out[i] = inv[0, 2] * G0 + inv[1, 2] * G1 + inv[2, 2] * G2
+        if space.dim == 3:  # (in 2-D the z gradient stays zero and is not read)
+            gz_out[i] = inv[0, 2] * G0 + inv[1, 2] * G1 + inv[2, 2] * G2

@@ -142,10 +142,11 @@ def pair_in_reach(plates: Plates, xa: wp.vec3, xb: wp.vec3, r2: float, hab: floa
 def plate_ghost_seen(plates: Plates, side_tag: int, x: wp.vec3, xw: wp.vec3) -> bool:
     """Whether a point x sees the wall particle at xw with this side tag: its side
     (plate_side_sees) and, for a plate ghost past the plate's far face (outside the
-    plate's thickness, in the other side's region), only through the plate. A thin plate's ghosts reach past its far face into the
-    other side's region; a point below the tip would otherwise see them and the
-    real particles there both (double support: the particle under the tip was pushed
-    down ~1.7 mm in 0.3 s with no seepage)."""
+    plate's thickness, in the other side's region), only through the plate. A thin
+    plate's ghosts reach past its far face; a point below the tip would otherwise see
+    them and the real particles there both (double support: the particle under the
+    tip was pushed down ~1.7 mm in 0.3 s with no seepage). (A ghost's own Shepard
+    sums over the soil or water still use plate_side_sees alone.)"""
     if side_tag < 0:
         return True
     if not plate_side_sees(plates, side_tag, x):

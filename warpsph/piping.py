@@ -88,7 +88,7 @@ def reference_critical_head(scene, field=None) -> float:
 
 def reference_step(scene) -> float:
     """Grid spacing of the Laplace reference: dx/4, but not below D/120 (converged there:
-    the prism head changes by 0.15 % from D/60 to D/120)."""
+    the prism head changes by 0.12 % from D/60 to D/120)."""
     return max(scene.solver.dx / 4.0, PileGeometry.from_scene(scene).D / 120.0)
 
 
@@ -176,27 +176,42 @@ def max_ramp_head(scene, h_start: float) -> float:
     return h_start + (res.level - (geom.T + 3.0 * scene.solver.dx)) * (1.0 + wd / wu)
 
 
-def ramp_scene(scene, h_start: float, h_end: float, ramp_time: float):
-    """A copy of a sheet-pile scene that starts at head difference h_start and ramps the
-    downstream level so that H reaches h_end at ramp_time (reservoirs of widths W_u,
-    W_d: the level drops by (h_end - h_start)/(1 + W_d/W_u)); t_end = ramp_time."""
+def with_head(scene, head: float):
+    """A copy of a sheet-pile scene whose upstream water starts at head difference ``head``
+    above the downstream level (the upstream reservoir's water blocks are raised or lowered)."""
     import copy  # noqa: PLC0415
 
     sc = copy.deepcopy(scene)
     res = sc.reservoir
     if res is None:
-        raise ConfigError(f"scene {sc.scene.name!r}: critical-head needs a [reservoir] table")
-    if not h_end > h_start > 0.0:
-        raise ConfigError(f"--h-start = {h_start}, --h-end = {h_end}: need 0 < h_start < h_end [m]")
-    if not ramp_time > 0.0:
-        raise ConfigError(f"--ramp-time = {ramp_time}: must be > 0 [s]")
-    geom = PileGeometry.from_scene(sc)
+        raise ConfigError(f"scene {sc.scene.name!r}: a head difference needs a [reservoir] table")
+    if not head > 0.0:
+        raise ConfigError(f"head = {head}: must be > 0 [m]")
     ups = [b for b in sc.block if b.layer == "water" and b.lo[0] >= res.upstream[0] - 1e-9
            and b.hi[0] <= res.upstream[1] + sc.solver.dx]
     if not ups:
         raise ConfigError("reservoir.upstream: no water block lies in this x-range")
+    if sc.domain.hi[1] < res.level + head + 2.0 * sc.solver.dx:
+        raise ConfigError(f"head = {head}: the upstream level would be {res.level + head:.4g} m, above the "
+                          f"domain top {sc.domain.hi[1]} m")
     for b in ups:
-        b.hi[1] = res.level + h_start
+        b.hi[1] = res.level + head
+    return sc
+
+
+def ramp_scene(scene, h_start: float, h_end: float, ramp_time: float):
+    """A copy of a sheet-pile scene that starts at head difference h_start and ramps the
+    downstream level so that H reaches h_end at ramp_time (reservoirs of widths W_u,
+    W_d: the level drops by (h_end - h_start)/(1 + W_d/W_u)); t_end = ramp_time."""
+    if scene.reservoir is None:
+        raise ConfigError(f"scene {scene.scene.name!r}: critical-head needs a [reservoir] table")
+    if not h_end > h_start > 0.0:
+        raise ConfigError(f"--h-start = {h_start}, --h-end = {h_end}: need 0 < h_start < h_end [m]")
+    if not ramp_time > 0.0:
+        raise ConfigError(f"--ramp-time = {ramp_time}: must be > 0 [s]")
+    sc = with_head(scene, h_start)
+    res = sc.reservoir
+    geom = PileGeometry.from_scene(sc)
     wu = res.upstream[1] - res.upstream[0]
     wd = res.downstream[1] - res.downstream[0]
     res.level_end = res.level - (h_end - h_start) / (1.0 + wd / wu)
@@ -290,9 +305,9 @@ def compare_piping(out_dir: str, device=None, t_end: float | None = None, progre
         heave = prism_heave(fr, geom, sc.solver.dx)
         dmax = float(np.abs(fr.layers["soil"]["displacement"]).max())
         ref = reference_critical_head(sc, field) if field else math.nan
-        gamma_d = (sc.soil.specific_gravity - 1.0) / (1.0 + sc.soil.void_ratio) * geom.D  # gamma' D / gamma_w [m]
-        fs = gamma_d / prism_base_head(fr, geom, sc.solver.dx, sc.water.density, hd)  # the prism method, SPH heads
-        base = prism_base_stress(fr, geom, sc.solver.dx) / (gamma_d * sc.water.density * 9.81)
+        weight_head = (sc.soil.specific_gravity - 1.0) / (1.0 + sc.soil.void_ratio) * geom.D  # gamma' D/gamma_w [m]
+        fs = weight_head / prism_base_head(fr, geom, sc.solver.dx, sc.water.density, hd)  # prism method, SPH heads
+        base = prism_base_stress(fr, geom, sc.solver.dx) / (weight_head * sc.water.density * 9.81)
         frames[f"{name} (e = {sc.soil.void_ratio:g})"] = fr
         rows.append((name, sc.soil.void_ratio, hu - hd, ref, fs, base, heave, dmax, summary))
         if name.endswith("dense") and plots.available() and field:

@@ -283,7 +283,7 @@ class SoilLayerSolver(LayerSolver):
         m = self.model
         grads = (b.particle_stress_grad_x, b.particle_stress_grad_y, b.particle_stress_grad_z)
         if self.params.diffusion > 0.0:  # the pass reads last step's gradients and writes this step's
-            for prev, cur in zip(b.stress_grad_prev, grads):
+            for prev, cur in zip(b.stress_grad_prev[:m.dim], grads[:m.dim]):  # (z unused in 2-D)
                 wp.copy(prev, cur)
         wp.launch(ks.soil_momentum, dim=self.layer.count, device=m.device,
                   inputs=[m.space, self.plates, self.params, self.grid.id, self.walls(b), self.damping_on,
