@@ -20,6 +20,7 @@ case ${1:-sweep} in
       s hold_2p5mm_$sc hold sheet-pile-$sc --dx 0.0025 --t-end 3 --frames 30
       s hold_5mm_$sc hold sheet-pile-$sc --dx 0.005 --t-end 4 --frames 40
     done
+    s hold_rigid_5mm_loose hold sheet-pile-loose --rigid --dx 0.005 --t-end 4 --frames 40
     wait
     for f in "$OUT"/sweep/*.txt; do echo "$(basename "$f"): $(tail -n 1 "$f")"; done ;;
   compare)

@@ -42,6 +42,7 @@ def main(argv=None):
     ap.add_argument("--t-end", type=float, default=2.0)
     ap.add_argument("--frames", type=int, default=60)
     ap.add_argument("--stop", type=float, default=None, help="ramp: stop once the prism heave exceeds this [m]")
+    ap.add_argument("--rigid", action="store_true", help="rigid skeleton (law = rigid): the seepage field alone")
     ap.add_argument("--json", required=True)
     args = ap.parse_args(argv)
     wp.config.log_level = wp.LOG_WARNING
@@ -49,6 +50,8 @@ def main(argv=None):
     if args.dx:
         sc.solver.dx = args.dx
     dx = sc.solver.dx
+    if args.rigid:
+        sc.soil.law = "rigid"
     check_lattice(sc)
     ref = reference_or_nan(sc)  # nan without scipy: pass --h-start/--h-end
     if args.mode == "ramp":
