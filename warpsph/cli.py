@@ -3,6 +3,7 @@
     warpsph list                      names and descriptions of the built-in scenes
     warpsph show NAME                 a built-in scene as TOML (copy, edit, run)
     warpsph run SCENE --out DIR       run a built-in scene or a TOML file
+    warpsph run --resume DIR          continue the run in DIR from its last checkpoint
     warpsph critical-head SCENE       ramp the head of a sheet-pile scene, print the critical head
     warpsph piping --out DIR          loose against dense sand beside a sheet pile: runs, table, figures
 """
@@ -34,8 +35,12 @@ def _cmd_show(args) -> int:
 
 
 def _cmd_run(args) -> int:
+    if args.resume is not None:
+        return _cmd_resume(args)
     from .scenes import resolve_scene
 
+    if args.scene is None:
+        raise ConfigError("run: give a scene (a built-in name or a TOML file), or --resume DIR")
     scene = resolve_scene(args.scene)
     if args.t_end is not None:
         if not args.t_end > 0:
@@ -49,13 +54,44 @@ def _cmd_run(args) -> int:
         scene.output.usd = True
     if args.h5 is not None:
         scene.output.h5 = args.h5
+    if args.checkpoint_every is not None:
+        scene.output.checkpoint_every = _checkpoint_every(args.checkpoint_every)
     import warp as wp
 
     wp.config.log_level = wp.LOG_INFO if args.verbose else wp.LOG_WARNING
     from .simulation import Simulation
 
-    sim = Simulation(scene, device=args.device)
-    summary = sim.run(out_dir=args.out, progress=not args.quiet)
+    sim = Simulation(scene, device=args.device or "cpu")
+    summary = sim.run(out_dir=args.out or "out", progress=not args.quiet)
+    print(summary.text())
+    return 0
+
+
+def _checkpoint_every(value: float) -> float:
+    if not 0.0 <= value <= 1.0e9:
+        raise ConfigError(f"--checkpoint-every = {value}: must be >= 0 and <= 1e9 [s]")
+    return value
+
+
+def _cmd_resume(args) -> int:
+    """`run --resume DIR [NAME]`: the scene and the run's frames come from the checkpoint."""
+    fixed = [flag for flag, value in (("--out", args.out), ("--t-end", args.t_end), ("--frames", args.frames),
+                                      ("--usd", args.usd or None), ("--h5/--no-h5", args.h5)) if value is not None]
+    if fixed:
+        raise ConfigError(f"--resume: {', '.join(fixed)} cannot change a run being continued (the checkpoint "
+                          "holds the scene, its frames and outputs)")
+    import warp as wp
+
+    wp.config.log_level = wp.LOG_INFO if args.verbose else wp.LOG_WARNING
+    from .simulation import Simulation
+
+    sim = Simulation.resume(args.resume, name=args.scene, device=args.device)
+    if args.checkpoint_every is not None:
+        sim.scene.output.checkpoint_every = _checkpoint_every(args.checkpoint_every)
+    if not args.quiet:
+        print(f"resuming {sim.scene.scene.name} at t = {sim.state.time_host():.6g} s (step {sim.state.step}, "
+              f"frame {sim.resume_point.frame_count - 1} of {sim.resume_point.frames})", flush=True)
+    summary = sim.run(progress=not args.quiet)
     print(summary.text())
     return 0
 
@@ -131,10 +167,16 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("name", help="built-in scene name (see `warpsph list`)")
     s.set_defaults(func=_cmd_show)
     s = sub.add_parser("run", help="run a scene and write its output",
-                       description="Run a built-in scene (by name) or a TOML scene file.")
-    s.add_argument("scene", help="built-in scene name or path to a .toml scene file")
-    s.add_argument("--out", default="out", help="output folder (default: ./out)")
-    s.add_argument("--device", default="cpu", help="cpu (default), cuda or cuda:N")
+                       description="Run a built-in scene (by name) or a TOML scene file; or, with --resume DIR, "
+                                   "continue the run in DIR from its last checkpoint (Ctrl-C stops a run with one).")
+    s.add_argument("scene", nargs="?", default=None, help="built-in scene name or path to a .toml scene file "
+                   "(with --resume: the scene's name, needed only where DIR holds several checkpoints)")
+    s.add_argument("--out", default=None, help="output folder (default: ./out)")
+    s.add_argument("--resume", metavar="DIR", default=None, help="continue the run in DIR from its last checkpoint "
+                   "(<scene>.ckpt.h5), appending to its HDF5 output")
+    s.add_argument("--checkpoint-every", type=float, default=None, metavar="SECONDS",
+                   help="wall-clock seconds between checkpoints (overrides output.checkpoint_every, default 600)")
+    s.add_argument("--device", default=None, help="cpu (default; with --resume: the checkpoint's), cuda or cuda:N")
     s.add_argument("--t-end", type=float, default=None, help="end time [s] (overrides solver.t_end)")
     s.add_argument("--frames", type=int, default=None, help="output frames after the first (overrides output.frames)")
     s.add_argument("--usd", action="store_true", help="also write a USD point-cloud animation (.usdc)")
@@ -183,8 +225,11 @@ def main(argv=None) -> int:
     except ConfigError as exc:
         print(f"warpsph: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("warpsph: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as exc:
+        from .checkpoint import RunInterrupted
+
+        detail = f": {exc}" if isinstance(exc, RunInterrupted) else ""
+        print(f"warpsph: interrupted{detail}", file=sys.stderr)
         return 130
     except Exception as exc:  # noqa: BLE001
         from .solver import InstabilityError

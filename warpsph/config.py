@@ -271,6 +271,8 @@ class OutputConfig:
     frames: int = param(50, doc="number of output frames after the initial one", ge=1, le=100000)
     usd: bool = param(False, doc="write a USD point-cloud animation (needs usd-core)")
     h5: bool = param(True, doc="write HDF5 frames (+ XDMF sidecar for ParaView)")
+    checkpoint_every: float = param(600.0, doc="wall-clock time between checkpoints (<scene>.ckpt.h5, with the "
+                                    "HDF5 output; 0 = after every batch of steps)", unit="s", ge=0.0, le=1.0e9)
 
 
 @dataclass(kw_only=True)

@@ -11,10 +11,18 @@ dt); on CUDA each step is a captured graph. Every frame is checked: non-finite
 values or particles outside the domain stop the run with an
 :class:`~warpsph.solver.InstabilityError` that names the layer, the particle, the
 time and the quantity, after the frames before it were written.
+
+With HDF5 output a run writes checkpoints (warpsph.checkpoint) between batches,
+every ``output.checkpoint_every`` wall seconds, at its end and on Ctrl-C (which
+then stops it); :meth:`Simulation.resume` continues from the last one::
+
+    sim = warpsph.Simulation.resume("out")   # the scene and the run's frames come from the checkpoint
+    sim.run()                                # appends the remaining frames to out/<scene>.h5
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import time
@@ -24,11 +32,13 @@ import numpy as np
 import warp as wp
 
 from . import __version__
+from . import checkpoint as ckp
 from .builder import builder_from_scene
-from .config import Scene, scene_to_toml
+from .config import Scene, load_scene, scene_to_toml
 from .io.frame import Frame, LayerInfo, OutputInfo
 from .model import PHASE_WALL
 from .params import ConfigError
+from .run_output import open_output
 from .solver import InstabilityError, Solver
 from .smoothing import SUPPORT
 
@@ -50,6 +60,10 @@ class RunSummary:
     frames: int
     outputs: list[str] = field(default_factory=list)
     ledger: dict = field(default_factory=dict)  # layer -> {"stored", "in", "out"} [kg per m of depth in 2-D]
+    frames_total: int = 0  # frames after the initial one the whole run writes
+    checkpoint: str = ""  # the last checkpoint written ("" if none)
+    out_dir: str = ""
+    stopped: bool = False  # stopped early by stop_after_frame: resume() continues it
 
     @property
     def particle_steps_per_second(self) -> float:
@@ -66,6 +80,9 @@ class RunSummary:
             f"wall time    {self.wall_time:.2f} s ({self.particle_steps_per_second:.3g} particle-steps/s)",
             f"frames       {self.frames}",
         ]
+        if self.stopped:
+            lines.append(f"stopped      at frame {self.frames} of {self.frames_total}; continue with "
+                         f"`warpsph run --resume {self.out_dir}`")
         for name, led in self.ledger.items():
             lines.append(f"mass {name:7s} stored {led['stored']:.6g} kg, in {led['in']:.6g}, out {led['out']:.6g}"
                          f" (start {led['start']:.6g}; stored - start - in + out = "
@@ -113,11 +130,34 @@ class Simulation:
             # CPU. Until that is understood, coupled scenes launch their kernels directly.
             self.use_graph = False
         self._graph = None
+        self._resume = None  # a RunPoint after resume(): where run() continues
         self.reservoirs = None
         if scene.reservoir is not None:
             from .reservoir import Reservoirs  # noqa: PLC0415
 
             self.reservoirs = Reservoirs(self.model, scene.reservoir)
+
+    @classmethod
+    def resume(cls, out_dir: str, name: str | None = None, device: str | None = None,
+               graph: bool | None = None) -> "Simulation":
+        """The run in ``out_dir`` at its last checkpoint (of scene ``name`` where the folder holds
+        several); :meth:`run` then continues its frames in the same HDF5 file.
+
+        The scene, the frame count and t_end come from the checkpoint; ``device`` defaults to
+        the checkpoint's. On the CPU the continued run equals an uninterrupted one bit for bit.
+        """
+        ck = ckp.read_checkpoint(ckp.find_checkpoint(out_dir, name))
+        scene = load_scene(ck.scene_toml, is_text=True)
+        sim = cls(scene, device=ck.device if device is None else device, graph=graph)
+        ckp.restore(sim, ck)
+        ck.point.out_dir = out_dir
+        sim._resume = ck.point
+        return sim
+
+    @property
+    def resume_point(self) -> "ckp.RunPoint | None":
+        """Where :meth:`run` continues after :meth:`resume` (None for a fresh run)."""
+        return self._resume
 
     def _check_fixed_dt(self):
         cfg = self.scene.solver
@@ -302,9 +342,28 @@ class Simulation:
                                        f"{int(out.sum())} particle(s) outside")
 
     def run(self, out_dir: str | None = None, frames: int | None = None, t_end: float | None = None,
-            usd: bool | None = None, h5: bool | None = None, progress: bool = True) -> RunSummary:
-        """Run to t_end writing ``frames`` frames after the initial one; returns a summary."""
+            usd: bool | None = None, h5: bool | None = None, progress: bool = True,
+            stop_after_frame: int | None = None) -> RunSummary:
+        """Run to t_end writing ``frames`` frames after the initial one; returns a summary.
+
+        With HDF5 output, checkpoints (``<out_dir>/<scene>.ckpt.h5``) are written between batches of
+        steps every ``output.checkpoint_every`` wall seconds and at the end. Ctrl-C (SIGINT) stops the
+        run at the next batch with a checkpoint (raises ``warpsph.checkpoint.RunInterrupted``);
+        ``stop_after_frame=k`` stops it, with a checkpoint, once frame k is written (a run in pieces;
+        ``summary.stopped``; :meth:`resume` continues it).
+        After :meth:`resume` the run continues from its checkpoint: the arguments default to the
+        checkpoint's and must agree with them.
+        """
         out = self.scene.output
+        resume = self._resume
+        if resume is not None:
+            for key, given, kept in (("out_dir", out_dir, resume.out_dir), ("frames", frames, resume.frames),
+                                     ("t_end", t_end, resume.t_end), ("usd", usd, resume.usd), ("h5", h5, resume.h5)):
+                same = given is None or (os.path.abspath(given) == os.path.abspath(kept) if key == "out_dir"
+                                         else given == kept)
+                if not same:
+                    raise ConfigError(f"{key} = {given!r}: this run continues a checkpoint with {key} = {kept!r}")
+            out_dir, frames, t_end, usd, h5 = resume.out_dir, resume.frames, resume.t_end, resume.usd, resume.h5
         frames = out.frames if frames is None else int(frames)
         t_end = self.scene.solver.t_end if t_end is None else float(t_end)
         if frames < 1:
@@ -313,43 +372,67 @@ class Simulation:
             raise ConfigError(f"t_end = {t_end}: must be > 0 [s]")
         usd = out.usd if usd is None else usd
         h5 = out.h5 if h5 is None else h5
-        recorders, paths = [], []
+        k_next = 1 if resume is None else resume.frame_count  # the next frame to write (0: the initial one)
+        recorders, paths, ck = [], [], None
         if (usd or h5) and out_dir is None:
             raise ConfigError("out_dir: needed to write USD or HDF5 output")
+        first = self.frame()
         if out_dir is not None and (usd or h5):
-            _check_out_dir(out_dir)
-            info = self.output_info()
-            info.frames_per_second = frames / t_end
-            from .io import open_recorders
-
-            stem = os.path.join(out_dir, self.scene.scene.name)
-            recorders = open_recorders(info, h5=stem + ".h5" if h5 else None, usd=stem + ".usdc" if usd else None)
-            paths = ([stem + ".h5", stem + ".xmf"] if h5 else []) + ([stem + ".usdc"] if usd else [])
+            recorders, paths, ck = open_output(self, out_dir, frames, t_end, usd, h5, k_next, first)
         bar = None
         if progress:
             from tqdm import tqdm
 
             bar = tqdm(total=t_end, unit="s", desc=self.scene.scene.name, bar_format=
                        "{desc}: {percentage:3.0f}%|{bar}| t={n:.4g}/{total:.4g} s [{elapsed}<{remaining}]")
+            _bar_to(bar, self.state.time_host())
         t0 = time.perf_counter()
         steps0 = self.state.step
-        written = 0
+        written = k_next - 1
+        stopped = False
+        max_steps = self.scene.solver.max_steps
+        stop = ckp.StopOnSignal() if ck is not None else contextlib.nullcontext()
+
+        def interrupt():
+            ck.write()
+            raise ckp.RunInterrupted(f"stopped at t = {self.state.time_host():.6g} s (step {self.state.step}) "
+                                     f"after frame {written} of {frames}; checkpoint {ck.path}; continue with "
+                                     f"`warpsph run --resume {out_dir}`")
+
+        def after_batch(t):
+            if bar is not None:
+                _bar_to(bar, t)
+            if ck is not None and (stop.requested or ck.due()):
+                if stop.requested:
+                    interrupt()
+                ck.write()
+
         try:
-            first = self.frame()
-            self.check_frame(first)
-            for r in recorders:
-                r.write(first)
-            for k in range(1, frames + 1):
-                target = t_end * k / frames
-                self.advance_to(target, on_batch=(lambda t: _bar_to(bar, t)) if bar else None)
-                fr = self.frame()
-                self.check_frame(fr)
-                for r in recorders:
-                    r.write(fr)
-                written = k
-                if self.scene.solver.max_steps and self.state.step >= self.scene.solver.max_steps:
-                    break
+            with stop:
+                if resume is None:
+                    self.check_frame(first)
+                    for r in recorders:
+                        r.write(first)
+                for k in range(k_next, frames + 1):
+                    if max_steps and self.state.step >= max_steps:
+                        break
+                    self.advance_to(t_end * k / frames, on_batch=after_batch)
+                    fr = self.frame()
+                    self.check_frame(fr)
+                    for r in recorders:
+                        r.write(fr)
+                    written = k
+                    if ck is not None:
+                        ck.point.frame_count = k + 1
+                        if stop.requested:
+                            interrupt()
+                    if stop_after_frame is not None and k >= stop_after_frame and k < frames:
+                        stopped = True
+                        break
+                if ck is not None:
+                    ck.write()  # the end, or where a later resume() continues
         finally:
+            self._resume = None  # consumed: a later run() starts a new output
             for r in recorders:
                 r.close()
             if bar is not None:
@@ -359,21 +442,10 @@ class Simulation:
                           particles={n: lm.count for n, lm in self.model.layers.items()},
                           wall_particles=self.model.walls.count, steps=self.state.step - steps0,
                           sim_time=self.state.time_host(), wall_time=time.perf_counter() - t0, frames=written,
-                          outputs=paths, ledger=self.mass_ledger(self._mass_start))
+                          outputs=paths, ledger=self.mass_ledger(self._mass_start), frames_total=frames,
+                          checkpoint=ck.path if ck is not None else "", out_dir=out_dir or "", stopped=stopped)
 
 
 def _bar_to(bar, t):
     bar.n = min(t, bar.total)
     bar.refresh()
-
-
-def _check_out_dir(path: str):
-    """Fail at start, not after hours, if the output folder cannot be written."""
-    try:
-        os.makedirs(path, exist_ok=True)
-        probe = os.path.join(path, ".warpsph-write-test")
-        with open(probe, "wb") as fh:
-            fh.write(b"0" * 4096)
-        os.remove(probe)
-    except OSError as exc:
-        raise ConfigError(f"out_dir = {path!r}: cannot write there ({exc.strerror or exc})") from None

@@ -23,7 +23,11 @@ which the field first appeared (0 unless the solver added it later), so row
 
 Crash safety: after the first frame the file is switched to SWMR mode and
 flushed after every frame, so a killed run leaves every completed frame
-readable (:func:`load_h5` falls back to a SWMR open for such a file). The file
+readable (:func:`load_h5` falls back to a SWMR open for such a file).
+``RecorderHDF5(path, info, keep_frames=k)`` continues such a file (killed or
+closed) after its first k frames: later rows are dropped, and a file whose
+writer was killed (it still carries the SWMR writer's flag, so HDF5 will not
+open it for writing) is first copied into a clean file that replaces it. The file
 is opened with ``libver=("v110", "v114")``, not ``"latest"``, which HDF5 2.0
 would write in a format that HDF5-1.14-era tools (ParaView) may not read.
 """
@@ -94,6 +98,15 @@ def _append(dataset: h5py.Dataset, value) -> None:
     dataset[row] = value
 
 
+def fsync_path(path) -> None:
+    """Flush a file's (or a folder's) data to the disk (os.fsync)."""
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
 def _open_read(path) -> h5py.File:
     """Open ``path`` read-only, also when a writer is running or was killed.
 
@@ -113,9 +126,12 @@ class RecorderHDF5:
     fields of that layer's first frame; a field that appears later is added.
     ``close()`` also writes the XDMF sidecar (same stem, ``.xmf``) for ParaView.
     Usable as a context manager.
+
+    ``keep_frames``: None writes a new file; an int k continues the existing file
+    at ``path`` (a resumed run) after its first k frames, dropping any later ones.
     """
 
-    def __init__(self, path, info: OutputInfo):
+    def __init__(self, path, info: OutputInfo, keep_frames: int | None = None):
         self.path = Path(path)
         """Where the file is written."""
         self.info = info
@@ -135,10 +151,55 @@ class RecorderHDF5:
         if clash:
             raise ValueError(f"OutputInfo.attributes may not use the reserved names "
                              f"{sorted(clash)}")
+        if keep_frames is not None:
+            self._continue(int(keep_frames))
+            return
         # The header is written and the file closed again, so a run killed before
         # its first frame still leaves a clean, readable file.
         with h5py.File(self.path, "w", libver=LIBVER) as file:
             self._write_header(file)
+
+    def _continue(self, keep: int) -> None:
+        """Reopen an existing file, keep its first ``keep`` frames, and learn its fields."""
+        if not self.path.is_file():
+            raise FileNotFoundError(f"{self.path}: no HDF5 output to continue")
+        try:
+            file = h5py.File(self.path, "a", libver=LIBVER)
+        except OSError:  # a killed SWMR writer left its flag: copy into a clean file first
+            _rebuild(self.path)
+            file = h5py.File(self.path, "a", libver=LIBVER)
+        with file:
+            held = len(file["frames/time"])
+            if held < keep:
+                raise ValueError(f"{self.path} holds {held} frames, fewer than the {keep} to keep")
+            for key in ("frames/step", "frames/time"):
+                file[key].resize(keep, axis=0)
+            links = {_python_value(g.attrs["name"]): g.name.split("/")[-1] for g in file["model"].values()}
+            if links != self._layer_groups:
+                raise ValueError(f"{self.path}: layers {sorted(links)} differ from {sorted(self._layer_groups)}")
+            particles = file["particles"]
+            for layer_name, link in links.items():
+                if link not in particles:
+                    continue
+                for group_link, group in list(particles[link].items()):
+                    first = int(group.attrs["first_frame"])
+                    if first >= keep:  # appeared after the kept frames: written again when it does
+                        del particles[link][group_link]
+                        continue
+                    for key in ("value", "step", "time"):
+                        group[key].resize(keep - first, axis=0)
+                    name = _python_value(group.attrs["name"])
+                    self._field_groups[layer_name][name] = group_link
+                    self._row_shapes[(layer_name, name)] = group["value"].shape[1:]
+            for group_link, group in list(file.get("observables/ledger", {}).items()):
+                first = int(group.attrs["first_frame"])
+                if first >= keep:
+                    del file["observables/ledger"][group_link]
+                    continue
+                for key in LEDGER_KEYS:
+                    group[key].resize(keep - first, axis=0)
+                self._ledger_layers.add(_python_value(group.attrs["name"]))
+        self.frame_count = keep
 
     def _write_header(self, file: h5py.File) -> None:
         """Write /parameters, /model, /walls and the empty /frames index."""
@@ -277,6 +338,12 @@ class RecorderHDF5:
         self._file.flush()
         self.frame_count += 1
 
+    def sync(self) -> None:
+        """Flush the frames written so far to the disk (fsync), e.g. before a checkpoint counts them."""
+        if self._file is not None:
+            self._file.flush()
+            os.fsync(self._file.id.get_vfd_handle())
+
     def close(self) -> None:
         """Close the file and write the XDMF sidecar next to it (idempotent)."""
         if self._closed:
@@ -292,6 +359,28 @@ class RecorderHDF5:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _rebuild(path: Path) -> None:
+    """Copy a file left open by a killed SWMR writer into a clean file that replaces it.
+
+    HDF5 refuses to open such a file for writing (it keeps the writer's flag); it
+    reads fine in SWMR mode, and ``Group.copy`` copies its objects chunk by chunk
+    with their attributes, chunking and maximum shapes.
+    """
+    tmp = path.with_name(path.name + ".tmp")
+    try:
+        with _open_read(path) as src, h5py.File(tmp, "w", libver=LIBVER) as dst:
+            for key, value in src.attrs.items():
+                dst.attrs[key] = value
+            for name in src:
+                src.copy(src[name], dst, name=name)
+        fsync_path(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        if tmp.exists():
+            tmp.unlink()
+        raise
 
 
 # XDMF number types by NumPy dtype kind.

@@ -1,0 +1,283 @@
+"""Checkpoints: everything a run needs to continue bit for bit, in one HDF5 file.
+
+:class:`~warpsph.simulation.Simulation` writes ``<out>/<scene>.ckpt.h5`` every
+``output.checkpoint_every`` wall seconds (at the first boundary between two
+batches of steps after that), when the run ends and when it is stopped with
+Ctrl-C; ``Simulation.resume(out)`` (``warpsph run --resume out``) continues
+from it. A checkpoint is written to ``<scene>.ckpt.h5.tmp``, flushed to disk
+(fsync) and renamed over the previous one (``os.replace``), so a run killed at
+any moment leaves the last complete checkpoint.
+
+Layout (every array as the raw device array, in its current, cell-sorted
+particle order, so the next step sums over neighbours in the same order)::
+
+    attrs                         format, version, warpsph.version, scene_toml, device,
+                                  step, initialized, frame_count, frames, t_end, usd, h5,
+                                  wall_time (seconds since the epoch)
+    /state/time (1,) float64      simulated time [s]
+    /state/dt   (1,) float32      the next step's dt [s]
+    /state/layers/<layer>/<name>  every array of LayerState (particle_*, wall_*,
+                                  stress_grad_prev.0/.1/.2)
+    /solver/stats                 max |v|, max |a|, guard flag of the last step (the
+                                  next dt is computed from them)
+    /solver/t_stop                the stop time of the current advance [s]
+    /solver/layers/<layer>/damping_on  soil: local damping on (1) or off (0);
+                                  attrs damping_ended, damping_armed (the switch's state)
+    /reservoir/cursor, /reservoir/moved  the reservoirs' next column and moved mass [kg]
+    /ledger                       attrs: the mass ledger's start per layer [kg]
+
+``frame_count`` is the number of frames in the HDF5 output when the checkpoint
+was written (the initial frame included); ``frames`` and ``t_end`` fix the
+frame times t_k = t_end k / frames.
+
+Why a resumed run is exact: checkpoints are taken between batches of steps only,
+where the state is complete. The neighbour grids are rebuilt from the positions
+at every step (and every reorder), so only the arrays above carry over; restored
+in their stored order, every neighbour sum runs in the same order. The next
+``advance_to`` recomputes dt from (time, stats, t_stop), which gives the value the
+uninterrupted run held, so the batches (and the per-batch damping check) start
+at the same steps. Some stored arrays are recomputed before the next step reads
+them (the density rate, ``stress_grad_prev``, dt); they are kept so that the file
+is the whole state. Not stored: the hash grids, scratch arrays and the CUDA graph
+(rebuilt). Bit for bit holds on the CPU, where Warp runs kernels serially, with
+the same Warp build and BATCH_MAX; on CUDA the reservoirs' atomic counters make
+the order of moved particles vary between runs, resumed or not.
+"""
+
+from __future__ import annotations
+
+import glob
+import os
+import signal
+import sys
+import threading
+import time
+from dataclasses import dataclass, fields
+
+import h5py
+import numpy as np
+import warp as wp
+
+from . import __version__
+from .config import scene_to_toml
+from .io.hdf5 import LIBVER, fsync_path
+from .params import ConfigError
+
+SUFFIX = ".ckpt.h5"
+"""File name ending of a checkpoint: ``<scene>.ckpt.h5`` next to ``<scene>.h5``."""
+
+FORMAT, VERSION = "warpsph-checkpoint", 1
+
+
+@dataclass
+class RunPoint:
+    """Where a run stands in its output: what a resumed run needs besides the state."""
+
+    out_dir: str
+    frame_count: int  # frames in the HDF5 file (the initial one included)
+    frames: int  # frames after the initial one in the whole run
+    t_end: float  # [s]
+    h5: bool = True
+    usd: bool = False
+
+
+def checkpoint_path(out_dir: str, name: str) -> str:
+    """The checkpoint of scene ``name`` in ``out_dir``."""
+    return os.path.join(out_dir, name + SUFFIX)
+
+
+def find_checkpoint(out_dir: str, name: str | None = None) -> str:
+    """The checkpoint in ``out_dir`` (of scene ``name`` where several are there)."""
+    if not os.path.isdir(out_dir):
+        raise ConfigError(f"resume: {out_dir!r} is not a folder")
+    if name is not None:
+        path = checkpoint_path(out_dir, name)
+        if not os.path.isfile(path):
+            raise ConfigError(f"resume: no checkpoint {path!r}")
+        return path
+    found = sorted(glob.glob(os.path.join(glob.escape(out_dir), "*" + SUFFIX)))
+    if not found:
+        raise ConfigError(f"resume: no checkpoint (*{SUFFIX}) in {out_dir!r}")
+    if len(found) > 1:
+        names = ", ".join(os.path.basename(p)[: -len(SUFFIX)] for p in found)
+        raise ConfigError(f"resume: {out_dir!r} holds checkpoints of several scenes ({names}); name one")
+    return found[0]
+
+
+def _device_arrays(sim) -> dict[str, wp.array]:
+    """The device arrays a step reads from the previous one, by their path in the file."""
+    out = {"state/time": sim.state.time, "state/dt": sim.state.dt, "solver/stats": sim.solver.stats,
+           "solver/t_stop": sim.solver.t_stop}
+    for name, ls in sim.state.layers.items():
+        for f in fields(ls):
+            value = getattr(ls, f.name)
+            if isinstance(value, wp.array):
+                out[f"state/layers/{name}/{f.name}"] = value
+            elif isinstance(value, tuple):
+                for k, arr in enumerate(value):
+                    out[f"state/layers/{name}/{f.name}.{k}"] = arr
+    for lay in sim.solver.layers:
+        if getattr(lay, "damping_on", None) is not None:
+            out[f"solver/layers/{lay.name}/damping_on"] = lay.damping_on
+    if sim.reservoirs is not None:
+        out["reservoir/cursor"] = sim.reservoirs._cursor
+        out["reservoir/moved"] = sim.reservoirs.moved
+    return out
+
+
+def checkpoint_bytes(sim) -> int:
+    """Size of one checkpoint of ``sim`` [bytes] (the arrays; the header adds a few kB)."""
+    return sum(int(a.capacity) for a in _device_arrays(sim).values())
+
+
+def write_checkpoint(sim, path: str, point: RunPoint) -> None:
+    """Write ``sim``'s state and ``point`` to ``path`` atomically (temporary file, fsync, rename)."""
+    arrays = {key: arr.numpy() for key, arr in _device_arrays(sim).items()}  # host copies (one sync)
+    tmp = path + ".tmp"
+    try:
+        with h5py.File(tmp, "w", libver=LIBVER) as f:
+            a = f.attrs
+            a["format"], a["version"], a["warpsph.version"] = FORMAT, VERSION, __version__
+            a["scene_toml"] = scene_to_toml(sim.scene)
+            a["device"] = sim.device
+            a["step"] = int(sim.state.step)
+            a["initialized"] = bool(sim.state.initialized)
+            a["frame_count"], a["frames"], a["t_end"] = int(point.frame_count), int(point.frames), float(point.t_end)
+            a["h5"], a["usd"] = bool(point.h5), bool(point.usd)
+            a["wall_time"] = time.time()
+            for key, value in arrays.items():
+                f.create_dataset(key, data=value)
+            for lay in sim.solver.layers:
+                if getattr(lay, "damping_on", None) is not None:
+                    g = f[f"solver/layers/{lay.name}"]
+                    g.attrs["damping_ended"] = bool(getattr(lay, "damping_ended", False))
+                    g.attrs["damping_armed"] = bool(getattr(lay, "damping_armed", False))
+            ledger = f.create_group("ledger")
+            for name, m in sim._mass_start.items():
+                ledger.attrs[name] = float(m)
+        fsync_path(tmp)
+        os.replace(tmp, path)
+        fsync_path(os.path.dirname(os.path.abspath(path)))
+    except BaseException:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise
+
+
+@dataclass
+class Checkpoint:
+    """A checkpoint read back: the scene, where the run stood, and the arrays."""
+
+    path: str
+    scene_toml: str
+    device: str
+    step: int
+    initialized: bool
+    point: RunPoint
+    arrays: dict  # path in the file -> np.ndarray
+    damping: dict  # layer -> (damping_ended, damping_armed)
+    mass_start: dict  # layer -> [kg]
+
+    @property
+    def time(self) -> float:
+        return float(self.arrays["state/time"][0])
+
+
+def read_checkpoint(path: str) -> Checkpoint:
+    """Read a checkpoint written by :func:`write_checkpoint`."""
+    try:
+        f = h5py.File(path, "r")
+    except OSError as exc:
+        raise ConfigError(f"resume: cannot read the checkpoint {path!r} ({exc})") from None
+    with f:
+        a = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
+        if a.get("format") != FORMAT or int(a.get("version", -1)) != VERSION:
+            raise ConfigError(f"resume: {path!r} is not a warpsph checkpoint of version {VERSION}")
+        arrays = {}
+        f.visititems(lambda key, obj: arrays.__setitem__(key, obj[()]) if isinstance(obj, h5py.Dataset) else None)
+        damping = {}
+        if "solver/layers" in f:
+            for name, g in f["solver/layers"].items():
+                damping[name] = (bool(g.attrs["damping_ended"]), bool(g.attrs["damping_armed"]))
+        mass_start = {k: float(v) for k, v in f["ledger"].attrs.items()}
+    point = RunPoint(out_dir=os.path.dirname(os.path.abspath(path)), frame_count=int(a["frame_count"]),
+                     frames=int(a["frames"]), t_end=float(a["t_end"]), h5=bool(a["h5"]), usd=bool(a["usd"]))
+    return Checkpoint(path=path, scene_toml=str(a["scene_toml"]), device=str(a["device"]), step=int(a["step"]),
+                      initialized=bool(a["initialized"]), point=point, arrays=arrays, damping=damping,
+                      mass_start=mass_start)
+
+
+def restore(sim, ck: Checkpoint) -> None:
+    """Copy a checkpoint into ``sim`` (built from the checkpoint's scene), keeping array identities."""
+    target = _device_arrays(sim)
+    if set(target) != set(ck.arrays):
+        diff = sorted(set(target) ^ set(ck.arrays))
+        raise ConfigError(f"resume: the checkpoint {ck.path!r} does not match its scene (arrays {diff[:4]})")
+    for key, arr in target.items():
+        data = ck.arrays[key]
+        if data.shape != arr.numpy().shape:
+            raise ConfigError(f"resume: {key} in {ck.path!r} has shape {data.shape}, the scene needs "
+                              f"{arr.numpy().shape}")
+        arr.assign(np.ascontiguousarray(data))
+    sim.state.step = ck.step
+    sim.state.initialized = ck.initialized
+    for lay in sim.solver.layers:
+        if lay.name in ck.damping:
+            lay.damping_ended, lay.damping_armed = ck.damping[lay.name]
+    sim._mass_start = dict(ck.mass_start)
+    wp.synchronize_device(sim.device)
+
+
+class Checkpointer:
+    """Writes the checkpoints of one run: when due (every ``output.checkpoint_every``
+    wall seconds of the scene; 0 = at every batch boundary), on request, and at the end."""
+
+    def __init__(self, sim, path: str, point: RunPoint, before_write=None):
+        self.sim = sim
+        self.path = path
+        self.point = point
+        self.before_write = before_write  # e.g. fsync the HDF5 frames the checkpoint counts
+        self.count = 0
+        self._last = time.perf_counter()
+
+    def due(self) -> bool:
+        return time.perf_counter() - self._last >= self.sim.scene.output.checkpoint_every
+
+    def write(self) -> None:
+        if self.before_write is not None:
+            self.before_write()
+        write_checkpoint(self.sim, self.path, self.point)
+        self.count += 1
+        self._last = time.perf_counter()
+
+
+class RunInterrupted(KeyboardInterrupt):
+    """The run stopped on Ctrl-C (SIGINT) after writing a checkpoint and its frames."""
+
+
+class StopOnSignal:
+    """While active (a context manager), the first SIGINT only asks the run to stop
+    (``requested``): it stops at the next boundary between batches of steps, after
+    a checkpoint; a second SIGINT stops at once (KeyboardInterrupt). Outside the main
+    thread signals cannot be caught and nothing changes."""
+
+    def __init__(self):
+        self.requested = False
+        self._old = None
+
+    def _handle(self, signum, frame):
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+        print("\nwarpsph: stopping after this batch of steps, with a checkpoint (Ctrl-C again: at once)",
+              file=sys.stderr, flush=True)
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():
+            self._old = signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    def __exit__(self, *exc):
+        if self._old is not None:
+            signal.signal(signal.SIGINT, self._old)
+            self._old = None

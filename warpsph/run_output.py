@@ -1,0 +1,85 @@
+"""The output folder of a run: checked at the start, its recorders opened (or continued
+after a checkpoint's frames when a run is resumed), and its checkpointer.
+
+A run fails here, before its first step, when the folder cannot be made (its parent
+is missing or is a file), cannot take a file, or its disk lacks room for the output
+estimated from the first frame (all frames of the HDF5 and USD files, two checkpoints).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+
+import numpy as np
+
+from . import checkpoint as ckp
+from .io.frame import Frame
+from .params import ConfigError
+
+
+def check_out_dir(path: str, need_bytes: float = 0.0) -> None:
+    """Fail at start, not after hours: the output folder must exist or be creatable in an
+    existing folder, take a file, and its disk must have room for ``need_bytes``."""
+    full = os.path.abspath(path)
+    if os.path.exists(full) and not os.path.isdir(full):
+        raise ConfigError(f"out_dir = {path!r}: exists and is not a folder")
+    parent = os.path.dirname(full)
+    if not os.path.isdir(full) and not os.path.isdir(parent):
+        what = "is not a folder" if os.path.exists(parent) else "does not exist"
+        raise ConfigError(f"out_dir = {path!r}: its parent folder {parent!r} {what} (create it first)")
+    try:
+        os.makedirs(full, exist_ok=True)
+        probe = os.path.join(full, ".warpsph-write-test")
+        with open(probe, "wb") as fh:
+            fh.write(b"0" * 4096)
+        os.remove(probe)
+    except OSError as exc:
+        raise ConfigError(f"out_dir = {path!r}: cannot write there ({exc.strerror or exc})") from None
+    free = shutil.disk_usage(full).free
+    if need_bytes > free:
+        raise ConfigError(f"out_dir = {path!r}: {free / 1e6:.1f} MB free on its disk, the run's output needs about "
+                          f"{need_bytes / 1e6:.1f} MB (frames and checkpoints); free some space or write elsewhere")
+
+
+def output_bytes(sim, sample: Frame, frames: int, usd: bool, h5: bool, k_next: int) -> float:
+    """Estimated bytes the run still writes: the HDF5 frames from ``k_next`` on, every USD frame
+    (a resumed USD file is written again), two checkpoints (the current and its replacement)
+    and 10 % plus 1 MB for headers and indices."""
+    per_frame = sum(np.asarray(a).nbytes for fields in sample.layers.values() for a in fields.values())
+    count = (frames + 1 - (k_next if k_next > 1 else 0) if h5 else 0) + (frames + 1 if usd else 0)
+    return 1.1 * per_frame * count + (2 * ckp.checkpoint_bytes(sim) if h5 else 0) + 2**20
+
+
+def open_output(sim, out_dir: str, frames: int, t_end: float, usd: bool, h5: bool, k_next: int, sample: Frame):
+    """Check the folder, open the recorders and, with HDF5 output, the checkpointer.
+
+    ``k_next`` is the next frame to write: 1 for a new run (the initial frame 0 is written
+    by the caller), a checkpoint's ``frame_count`` for a resumed one, whose HDF5 file keeps
+    its first k_next frames (later ones, written after the checkpoint, are dropped) and
+    whose USD file is written again from them. Returns (recorders, paths, checkpointer or None).
+    """
+    check_out_dir(out_dir, output_bytes(sim, sample, frames, usd, h5, k_next))
+    info = sim.output_info()
+    info.frames_per_second = frames / t_end
+    from .io import RecorderHDF5, RecorderUSD, load_h5, open_recorders
+
+    name = sim.scene.scene.name
+    stem = os.path.join(out_dir, name)
+    paths = ([stem + ".h5", stem + ".xmf"] if h5 else []) + ([stem + ".usdc"] if usd else [])
+    if sim.resume_point is None:
+        recorders = open_recorders(info, h5=stem + ".h5" if h5 else None, usd=stem + ".usdc" if usd else None)
+    else:  # checkpoints come with HDF5 output only: h5 is on
+        recorders = [RecorderHDF5(stem + ".h5", info, keep_frames=k_next)]
+        if usd:
+            rec = RecorderUSD(stem + ".usdc", info)
+            done = load_h5(stem + ".h5")
+            for k in range(k_next):
+                rec.write(done.frame(k))
+            recorders.append(rec)
+    ck = None
+    if h5:
+        point = ckp.RunPoint(out_dir=out_dir, frame_count=k_next, frames=frames, t_end=t_end, h5=h5, usd=usd)
+        ck = ckp.Checkpointer(sim, ckp.checkpoint_path(out_dir, name), point, before_write=recorders[0].sync)
+        paths.append(ck.path)
+    return recorders, paths, ck
