@@ -43,6 +43,7 @@ def main(argv=None):
     ap.add_argument("--frames", type=int, default=60)
     ap.add_argument("--stop", type=float, default=None, help="ramp: stop once the prism heave exceeds this [m]")
     ap.add_argument("--rigid", action="store_true", help="rigid skeleton (law = rigid): the seepage field alone")
+    ap.add_argument("--graph", action="store_true", help="capture the step as a CUDA graph (warp >= 1.20)")
     ap.add_argument("--json", required=True)
     args = ap.parse_args(argv)
     wp.config.log_level = wp.LOG_WARNING
@@ -66,7 +67,7 @@ def main(argv=None):
         stop = math.inf
     geom = PileGeometry.from_scene(sc)
     t0 = time.perf_counter()
-    sim = Simulation(sc, args.device)
+    sim = Simulation(sc, args.device, graph=True if args.graph else None)
     n_part = sum(len(v["position"]) for v in sim.frame().layers.values())
     rec = dict(mode=args.mode, scene=args.scene, dx=dx, reference=ref, particles=n_part, device=args.device,
                gpu=wp.get_device(args.device).name, ramp_time=args.ramp_time if args.mode == "ramp" else 0.0,

@@ -1,19 +1,47 @@
-"""Time one coupled piping step on the GPU, with and without CUDA-graph capture (probe)."""
-import sys, time, traceback
+"""Probe: a coupled piping step on the GPU launched directly and captured as a CUDA graph.
+
+    python benchmarks/probe_graph.py [dx]
+
+Prints the warp version, ms per step both ways (synchronised, after a warm-up) and how far
+the captured run's water and soil fields are from the direct run's after the same steps
+(``Simulation`` turns capture off for coupled scenes; here it is forced on to test whether the
+two-grid capture problem of benchmarks/NOTES.md is still there).
+"""
+import sys
+import time
+
+import numpy as np
 import warp as wp
+
 import warpsph
 from warpsph.simulation import Simulation
+
 wp.config.log_level = wp.LOG_WARNING
 dx = float(sys.argv[1]) if len(sys.argv) > 1 else 0.00125
+print("warp", wp.__version__, wp.get_device("cuda:0").name)
+fields = {}
 for graph in (False, True):
-    sc = warpsph.builtin_scene("sheet-pile-loose"); sc.solver.dx = dx
-    try:
-        sim = Simulation(sc, "cuda:0", graph=graph)
-        n = sum(len(v["position"]) for v in sim.frame().layers.values())
-        sim.advance_to(0.002); wp.synchronize()
-        s0 = sim.state.step; t0 = time.perf_counter()
-        sim.advance_to(0.012); wp.synchronize()
-        dt = time.perf_counter() - t0; ns = sim.state.step - s0
-        print(f"graph={graph} dx={dx} particles={n} steps={ns} ms/step={1e3*dt/ns:.3f} particle-steps/s={n*ns/dt:.3g}", flush=True)
-    except Exception:
-        print(f"graph={graph}: failed"); traceback.print_exc()
+    sc = warpsph.builtin_scene("sheet-pile-loose")
+    sc.solver.dx = dx
+    sc.solver.dt = 2.0e-5  # fixed dt: both runs take the same steps
+    sim = Simulation(sc, "cuda:0", graph=False)
+    sim.use_graph = graph  # forced (Simulation refuses capture for coupled scenes)
+    n = sum(len(v["position"]) for v in sim.frame().layers.values())
+    for _ in range(20):
+        sim._one_step()
+    wp.synchronize()
+    t0 = time.perf_counter()
+    steps = 500
+    for _ in range(steps):
+        sim._one_step()
+    wp.synchronize()
+    dt = time.perf_counter() - t0
+    fr = sim.frame()
+    fields[graph] = {f"{lay}.{q}": np.array(fr.layers[lay][q]) for lay in ("water", "soil")
+                     for q in ("position", "velocity", "pressure" if lay == "water" else "stress")}
+    print(f"graph={graph} particles={n} steps={steps} ms/step={1e3 * dt / steps:.3f} "
+          f"particle-steps/s={n * steps / dt:.3g}", flush=True)
+for key, a in fields[False].items():
+    b = fields[True][key]
+    scale = max(float(np.abs(a).max()), 1e-30)
+    print(f"{key}: max |graph - direct| = {float(np.abs(b - a).max()):.3g} (max |direct| {scale:.3g})")

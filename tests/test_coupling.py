@@ -124,3 +124,30 @@ def test_sheet_pile_seepage_head_field(device):
 
     ha = prism_base_head(sim.frame(), PileGeometry.from_scene(sc), sc.solver.dx, 1000.0, hd) / (hu - hd)
     assert abs(ha - ref.prism_excess_head()) < 0.03, (ha, ref.prism_excess_head())
+
+
+def test_captured_coupled_step_matches_direct_steps(device):
+    """A coupled step (two layers, two grid builds, porosity, drag) captured as a graph gives
+    the same fields as direct launches: bit-identical on the CPU (record/replay); on CUDA to
+    float32 round-off of the neighbour sums (1e-5 of each field's scale). With warp 1.19 the
+    captured CUDA step lost the water grid's neighbours (benchmarks/NOTES.md): the water
+    ghost pressure was 0 instead of ~900 Pa after one step, which this would catch."""
+    if tuple(int(v) for v in __import__("warp").__version__.split(".")[:2]) < (1, 20):
+        pytest.skip("coupled capture needs warp >= 1.20")
+    fields = []
+    for graph in (False, True):
+        sc = warpsph.builtin_scene("submerged-soil")
+        sc.solver.dt = 2.0e-5
+        sim = Simulation(sc, device, graph=graph)
+        assert sim.use_graph == graph
+        for _ in range(30):
+            sim._one_step()
+        fr = sim.frame()
+        fields.append({f"{lay}.{q}": np.asarray(fr.layers[lay][q]) for lay in ("water", "soil")
+                       for q in ("position", "velocity", "pressure" if lay == "water" else "stress")})
+    for key, a in fields[0].items():
+        b = fields[1][key]
+        if device == "cpu":
+            np.testing.assert_array_equal(a, b, err_msg=key)
+        else:
+            np.testing.assert_allclose(b, a, rtol=0, atol=1e-5 * max(float(np.abs(a).max()), 1e-12), err_msg=key)

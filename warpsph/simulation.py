@@ -104,14 +104,21 @@ def resolve_device(device: str | None) -> str:
     return device
 
 
+def _warp_version() -> tuple[int, int]:
+    """(major, minor) of the installed warp."""
+    major, minor = (int(v) for v in wp.__version__.split(".")[:2])
+    return major, minor
+
+
 class Simulation:
     """A scene made ready to run on one device.
 
     Args:
         scene: the validated scene.
         device: "cpu" (default), "cuda" or "cuda:N".
-        graph: capture the step as a CUDA graph (default: on for CUDA devices; always off
-            for scenes with water and soil, whose captured step is wrong on CUDA: benchmarks/NOTES.md).
+        graph: capture the step as a CUDA graph (default: on for CUDA devices; off by default
+            for scenes with water and soil, whose captured step was wrong on CUDA with warp 1.19:
+            benchmarks/NOTES.md; graph=True captures them with warp >= 1.20).
     """
 
     def __init__(self, scene: Scene, device: str | None = None, graph: bool | None = None):
@@ -124,10 +131,11 @@ class Simulation:
         self._mass_start = self.layer_masses()  # the ledger's start (after the porosity scaling)
         self._check_fixed_dt()
         self.use_graph = wp.get_device(self.device).is_cuda if graph is None else graph
-        if self.solver.coupling is not None and self.use_graph:
-            # Known issue (benchmarks/NOTES.md): a captured coupled step diverges from direct launches
-            # on CUDA from the first step (water ghost pressure wrong), while direct launches match the
-            # CPU. Until that is understood, coupled scenes launch their kernels directly.
+        if self.solver.coupling is not None and self.use_graph and (graph is None or _warp_version() < (1, 20)):
+            # Known issue (benchmarks/NOTES.md): with warp 1.19 a captured coupled step (two HashGrid
+            # builds in one graph) diverges from direct launches on CUDA from the first step, while
+            # direct launches match the CPU. Coupled scenes launch directly unless graph=True is
+            # asked for explicitly with warp >= 1.20 (whose grid build is capture-safe).
             self.use_graph = False
         self._graph = None
         self._resume = None  # a RunPoint after resume(): where run() continues
