@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Sheet-pile piping on one GPU (after warp is staged, see ../shared/docs/GPU.md):
 #   OUT=... bash benchmarks/gpu_piping.sh sweep     # ramps and constant-head runs side by side (JSON series)
+#   OUT=... bash benchmarks/gpu_piping.sh fine        # loose/dense at 1.3e5 particles side by side (graph if it checks)
 #   OUT=... bash benchmarks/gpu_piping.sh compare   # warpsph piping at 1e5 particles, alone on the card
 set -uo pipefail
 export PYTHONPATH=$HOME/warp-site:$PWD PYTHONUNBUFFERED=1 WARP_CACHE_PATH=$HOME/wc
@@ -23,6 +24,17 @@ case ${1:-sweep} in
     s hold_rigid_5mm_loose hold sheet-pile-loose --rigid --dx 0.005 --t-end 4 --frames 40
     wait
     for f in "$OUT"/sweep/*.txt; do echo "$(basename "$f"): $(tail -n 1 "$f")"; done ;;
+  fine)
+    # the 1.3e5-particle loose/dense pair side by side, captured as graphs if the probe agrees
+    G=""
+    if timeout 200 python3 benchmarks/probe_graph.py 0.00125 > "$OUT/probe.txt" 2>&1; then G="--graph"; fi
+    cat "$OUT/probe.txt"
+    for sc in loose dense; do
+      timeout "$T" python3 benchmarks/piping_sweep.py hold sheet-pile-$sc --dx 0.00125 --t-end ${TEND:-2.0} \
+        --frames 40 $G --json "$OUT/fine_$sc.json" > "$OUT/fine_$sc.txt" 2>&1 &
+    done
+    wait
+    tail -n 2 "$OUT"/fine_*.txt ;;
   compare)
     t0=$(date +%s)
     timeout "$T" python3 -m warpsph.cli piping --device cuda:0 --dx ${DX:-0.00125} --t-end ${TEND:-2.0} \

@@ -41,7 +41,12 @@ for graph in (False, True):
                      for q in ("position", "velocity", "pressure" if lay == "water" else "stress")}
     print(f"graph={graph} particles={n} steps={steps} ms/step={1e3 * dt / steps:.3f} "
           f"particle-steps/s={n * steps / dt:.3g}", flush=True)
+worst = 0.0
 for key, a in fields[False].items():
     b = fields[True][key]
     scale = max(float(np.abs(a).max()), 1e-30)
-    print(f"{key}: max |graph - direct| = {float(np.abs(b - a).max()):.3g} (max |direct| {scale:.3g})")
+    err = float(np.abs(b - a).max())
+    worst = max(worst, err / scale)
+    print(f"{key}: max |graph - direct| = {err:.3g} (max |direct| {scale:.3g})")
+print("CAPTURE_OK" if worst < 1e-4 else f"CAPTURE_WRONG (worst relative difference {worst:.3g})")
+sys.exit(0 if worst < 1e-4 else 1)
