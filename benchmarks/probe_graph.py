@@ -23,7 +23,7 @@ fields = {}
 for graph in (False, True):
     sc = warpsph.builtin_scene("sheet-pile-loose")
     sc.solver.dx = dx
-    sc.solver.dt = 2.0e-5  # fixed dt: both runs take the same steps
+    sc.solver.dt = 8.0e-6 * dx / 0.00125  # fixed dt below the adaptive one (9.2e-6 s at dx 1.25 mm): same steps both ways
     sim = Simulation(sc, "cuda:0", graph=False)
     sim.use_graph = graph  # forced (Simulation refuses capture for coupled scenes)
     n = sum(len(v["position"]) for v in sim.frame().layers.values())
