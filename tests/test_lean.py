@@ -1,0 +1,54 @@
+"""Only what a scene needs (issue 5): a scene builds only the layers it has, and each step
+launches only those layers' kernels (a water-only scene no soil or coupling kernel, a dry
+soil scene no coupling kernel and no water pass but the shared kick, a coupled scene both).
+
+Kernels are counted by the module that defines them, over one step launched directly.
+"""
+
+import collections
+
+import pytest
+import warp as wp
+
+import warpsph
+from warpsph.simulation import Simulation
+
+# the kick/drift kernels live in kernels_water but serve every layer (they only move particles)
+SHARED = {"water_kick_drift", "water_kick"}
+
+
+def _launches_per_step(scene_name):
+    sim = Simulation(warpsph.builtin_scene(scene_name), "cpu", graph=False)
+    sim._one_step()  # first step outside the count (nothing lazy inside the step, but be safe)
+    count = collections.Counter()
+    orig = wp.launch
+
+    def counting(kernel, *args, **kwargs):
+        count[(kernel.module.name.rsplit(".", 1)[-1], kernel.key)] += 1
+        return orig(kernel, *args, **kwargs)
+
+    wp.launch = counting
+    try:
+        sim._one_step()
+    finally:
+        wp.launch = orig
+    return sim, count
+
+
+@pytest.mark.parametrize("scene, layers, modules", [
+    ("dam-break", {"water"}, {"kernels_water", "kernels_common"}),
+    ("geostatic", {"soil"}, {"kernels_water", "kernels_soil", "kernels_common"}),  # kernels_water: the shared kick
+    ("submerged-soil", {"water", "soil"}, {"kernels_water", "kernels_soil", "kernels_coupling", "kernels_common"}),
+])
+def test_a_scene_builds_and_launches_only_its_layers(scene, layers, modules):
+    sim, count = _launches_per_step(scene)
+    assert set(sim.model.layers) == layers
+    assert set(sim.state.layers) == layers
+    launched = {mod for mod, _ in count}
+    assert launched == modules, (scene, dict(count))
+    if "water" not in layers:  # a soil scene runs no water pass, only the shared kick kernels
+        assert {k for mod, k in count if mod == "kernels_water"} <= SHARED, dict(count)
+    # one launch per pass and layer (6: kick+drift, rate, density, wall ghosts, momentum, kick), one
+    # time update, and the 5 coupling passes: the step's launch count is fixed by its layers
+    expected = 6 * len(layers) + 1 + (5 if layers == {"water", "soil"} else 0)
+    assert sum(count.values()) == expected, dict(count)
