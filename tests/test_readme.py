@@ -22,5 +22,5 @@ def test_readme_quick_start_commands():
     text = README.read_text()
     quick = text.split("## Quick start", 1)[1].split("##", 1)[0]
     cmds = [line.strip() for line in quick.splitlines() if line.startswith("    ")]
-    assert cmds == ['pip install . && warpsph run dam-break --out out',
+    assert cmds == ['pip install . && warpsph piping --out out',
                     'pip install ".[test]" && python -m pytest -q']
