@@ -85,3 +85,48 @@ def test_run_summary_has_the_mass_ledger(tmp_path):
     masses = run.field("water", "mass").astype(np.float64).sum(axis=1)
     assert np.allclose(lw["stored"], masses, rtol=1e-6)
     assert set(run.ledgers) == {"water", "soil"}
+
+
+def test_moved_water_fills_the_lowest_columns():
+    """The transfer puts each moved particle on the lowest upstream column (empty ones first,
+    ties taken round-robin from the cursor), one dx above the highest of that column and its
+    two neighbours: it fills troughs, so it damps the basin's sloshing rather than forcing it.
+    Kernel-level: five columns with known surface heights, three particles above the level."""
+    import warp as wp
+
+    from warpsph import kernels_reservoir as kr
+
+    r = kr.ReservoirParams()
+    r.up_lo, r.up_hi, r.down_lo, r.down_hi = 0.0, 0.05, 0.1, 0.2
+    r.level, r.level_end, r.ramp_time, r.dx, r.columns, r.rho0 = 0.2, 0.2, 0.0, 0.01, 5, 1000.0
+    top = wp.array([0.30, 0.28, 0.31, -1.0e30, 0.28], dtype=float, device="cpu")
+    order = wp.zeros(5, dtype=wp.int32, device="cpu")
+    for cursor, expected in ((0, [3, 1, 4, 0, 2]), (2, [3, 4, 1, 0, 2])):
+        wp.launch(kr.reservoir_order, dim=5, device="cpu",
+                  inputs=[r, top, wp.array([cursor], dtype=wp.int32, device="cpu")], outputs=[order])
+        assert order.numpy().tolist() == expected, cursor
+    # three free-water particles above the downstream level (0.2 m), one below it
+    x = wp.array([[0.15, 0.25, 0.0], [0.12, 0.21, 0.0], [0.18, 0.19, 0.0], [0.11, 0.30, 0.0]], dtype=wp.vec3,
+                 device="cpu")
+    n = wp.ones(4, dtype=float, device="cpu")
+    mass = wp.full(4, 0.1, dtype=float, device="cpu")
+    v, acc = wp.ones(4, dtype=wp.vec3, device="cpu"), wp.zeros(4, dtype=wp.vec3, device="cpu")
+    rho, p = wp.zeros(4, dtype=float, device="cpu"), wp.ones(4, dtype=float, device="cpu")
+    counter, moved = wp.zeros(1, dtype=wp.int32, device="cpu"), wp.zeros(1, dtype=wp.float64, device="cpu")
+    time = wp.zeros(1, dtype=wp.float64, device="cpu")
+    wp.launch(kr.reservoir_transfer, dim=4, device="cpu",
+              inputs=[r, time, top, n, mass, order, counter, x, v, rho, p, acc, moved])
+    xs = x.numpy()
+    cols = np.floor(xs[:, 0] / r.dx).astype(int)
+    moved_k = [k for k in range(4) if k != 2]
+    assert counter.numpy()[0] == 3 and moved.numpy()[0] == pytest.approx(0.3)
+    assert sorted(cols[moved_k].tolist()) == [1, 3, 4]  # the three lowest columns (order, cursor 2)
+    surf = top.numpy()
+    for k in moved_k:
+        c = cols[k]
+        y0 = max(surf[max(c - 1, 0):c + 2])
+        assert xs[k, 1] == pytest.approx((y0 if y0 > -1e29 else r.level) + r.dx, abs=1e-6)
+        assert xs[k, 0] == pytest.approx((c + 0.5) * r.dx, abs=1e-7)
+    assert xs[2].tolist() == pytest.approx([0.18, 0.19, 0.0])  # below the level: left alone
+    assert (v.numpy()[moved_k] == 0).all() and (p.numpy()[moved_k] == 0).all()
+    assert (rho.numpy()[moved_k] == r.rho0).all()

@@ -58,13 +58,32 @@ def reservoir_top(res: ReservoirParams, x: wp.array(dtype=wp.vec3), n: wp.array(
 
 
 @wp.kernel
+def reservoir_order(res: ReservoirParams, top: wp.array(dtype=float), cursor: wp.array(dtype=wp.int32),
+                    order: wp.array(dtype=wp.int32)):
+    """order[r] = the upstream column of rank r by surface height, lowest first (empty columns
+    first; ties from the cursor on, round-robin): moved water fills the troughs, which damps
+    the reservoir's sloshing instead of pumping it (a fixed left-to-right sweep of single
+    particles forced the basin's sloshing and splashed water out of the tank at H > 0.24 m)."""
+    c = wp.tid()
+    tc = top[c]
+    pc = (c - cursor[0] + res.columns) % res.columns
+    rank = int(0)
+    for k in range(res.columns):
+        tk = top[k]
+        pk = (k - cursor[0] + res.columns) % res.columns
+        if tk < tc or (tk == tc and pk < pc):
+            rank += 1
+    order[rank] = c
+
+
+@wp.kernel
 def reservoir_transfer(
     res: ReservoirParams,
     time: wp.array(dtype=wp.float64),
     top: wp.array(dtype=float),
     n: wp.array(dtype=float),
     mass: wp.array(dtype=float),
-    cursor: wp.array(dtype=wp.int32),
+    order: wp.array(dtype=wp.int32),
     counter: wp.array(dtype=wp.int32),
     x: wp.array(dtype=wp.vec3),
     v: wp.array(dtype=wp.vec3),
@@ -73,17 +92,17 @@ def reservoir_transfer(
     acc: wp.array(dtype=wp.vec3),
     moved: wp.array(dtype=wp.float64),
 ):
-    """Free water above the downstream level goes to the next column (a cursor kept across
-    transfers: a few particles per transfer must not all land in the first columns), one
-    dx above the surface there, at rest, at the
-    free-surface density rho0 and p = 0. moved[0] += its mass."""
+    """Free water above the downstream level goes to the lowest upstream columns (``order``,
+    from reservoir_order; a second row over them when more particles move than there are
+    columns), one dx above the surface there, at rest, at the free-surface density rho0 and
+    p = 0. moved[0] += its mass."""
     i = wp.tid()
     xi = x[i]
     lvl = downstream_level(res, float(time[0]))
     if xi[0] < res.down_lo or xi[0] >= res.down_hi or xi[1] <= lvl or n[i] < FREE_WATER:
         return
     slot = wp.atomic_add(counter, 0, 1)
-    col = (cursor[0] + slot) % res.columns  # the columns fill in turn across transfers
+    col = order[slot % res.columns]  # the lowest columns first
     row = slot // res.columns
     xi[0] = res.up_lo + (float(col) + 0.5) * res.dx
     y0 = top[col]  # the highest of this column and its two neighbours: no overlap with a diagonal neighbour
@@ -105,5 +124,6 @@ def reservoir_transfer(
 @wp.kernel
 def reservoir_advance_cursor(res: ReservoirParams, counter: wp.array(dtype=wp.int32),
                              cursor: wp.array(dtype=wp.int32)):
-    """cursor = (cursor + particles moved by this transfer) mod columns (one thread)."""
+    """cursor = (cursor + particles moved by this transfer) mod columns (one thread): where
+    the next transfer starts among columns of equal height."""
     cursor[0] = (cursor[0] + counter[0]) % res.columns

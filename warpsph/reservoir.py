@@ -46,7 +46,8 @@ class Reservoirs:
         dev = model.device
         self._top = wp.zeros(r.columns, dtype=float, device=dev)  # surface height per upstream column
         self._count = wp.zeros(1, dtype=wp.int32, device=dev)
-        self._cursor = wp.zeros(1, dtype=wp.int32, device=dev)  # next upstream column to fill
+        self._cursor = wp.zeros(1, dtype=wp.int32, device=dev)  # first column among equal heights
+        self._order = wp.zeros(r.columns, dtype=wp.int32, device=dev)  # columns by surface height
         self.moved = wp.zeros(1, dtype=wp.float64, device=dev)
 
     def level(self, t: float) -> float:
@@ -64,8 +65,10 @@ class Reservoirs:
         self._count.zero_()
         wp.launch(kr.reservoir_top, dim=n, device=dev,
                   inputs=[self.params, ls.particle_position, ls.particle_porosity], outputs=[self._top])
+        wp.launch(kr.reservoir_order, dim=self.params.columns, device=dev,
+                  inputs=[self.params, self._top, self._cursor], outputs=[self._order])
         wp.launch(kr.reservoir_transfer, dim=n, device=dev,
-                  inputs=[self.params, state.time, self._top, ls.particle_porosity, ls.particle_mass, self._cursor],
+                  inputs=[self.params, state.time, self._top, ls.particle_porosity, ls.particle_mass, self._order],
                   outputs=[self._count, ls.particle_position, ls.particle_velocity, ls.particle_density,
                            ls.particle_pressure, ls.particle_acceleration, self.moved])
         wp.launch(kr.reservoir_advance_cursor, dim=1, device=dev, inputs=[self.params, self._count],
