@@ -127,3 +127,41 @@ def submerged_errors(frame, scene, water_top: float, soil_top: float, g: float =
     err_s = np.sqrt(np.mean((s["stress"][inner, 4] - sv_ref[inner]) ** 2)) / (gamma_b * soil_top)
     return {"pore_pressure": float(err_p), "effective_stress": float(err_s),
             "max_displacement": float(np.abs(s["displacement"]).max())}
+
+
+def tait_internal_energy(density, water) -> np.ndarray:
+    """Internal energy per unit mass of the Tait EOS p = B((rho/rho0)^gamma - 1) [J/kg]:
+
+        e(rho) = int_rho0^rho p/r^2 dr = B/rho0 [((rho/rho0)^(gamma-1) - 1)/(gamma - 1) + rho0/rho - 1],
+
+    B = rho0 c0^2/gamma; e >= 0 with its minimum 0 at rho0 (``water``: a MaterialWater)."""
+    b = water.density * water.sound_speed**2 / water.gamma
+    r = np.asarray(density, float) / water.density
+    return b / water.density * ((r ** (water.gamma - 1.0) - 1.0) / (water.gamma - 1.0) + 1.0 / r - 1.0)
+
+
+def elastic_strain_energy(stress, volume, material) -> float:
+    """Linear elastic strain energy sum_a V_a (p_a^2/(2K) + s_a:s_a/(4G)) [J] (per metre of
+    depth in 2-D) of stresses (N, 3, 3) or (N, 9), p = tr(sigma)/3, s = sigma - p I
+    (``material``: a MaterialSoil with bulk_modulus and shear_modulus)."""
+    s = np.asarray(stress, float).reshape(-1, 3, 3)
+    p = np.trace(s, axis1=1, axis2=2) / 3.0
+    dev = s - p[:, None, None] * np.eye(3)
+    w = p**2 / (2.0 * material.bulk_modulus) + np.einsum("nij,nij->n", dev, dev) / (4.0 * material.shear_modulus)
+    return float(np.sum(np.asarray(volume, float) * w))
+
+
+def min_spacing(position, dim: int = 2) -> float:
+    """Smallest distance between two particles [m] (k-d tree with scipy, else brute force)."""
+    x = np.asarray(position, float)[:, :dim]
+    try:
+        from scipy.spatial import cKDTree  # noqa: PLC0415
+    except ImportError:  # pragma: no cover - O(N^2) in row blocks
+        best = np.inf
+        for i in range(0, len(x), 512):
+            d = np.sqrt(((x[i:i + 512, None] - x[None]) ** 2).sum(-1))
+            d[np.arange(len(d)), i + np.arange(len(d))] = np.inf
+            best = min(best, float(d.min()))
+        return best
+    d, _ = cKDTree(x).query(x, k=2)
+    return float(d[:, 1].min())

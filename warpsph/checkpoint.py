@@ -30,6 +30,13 @@ particle order, so the next step sums over neighbours in the same order)::
 was written (the initial frame included); ``frames`` and ``t_end`` fix the
 frame times t_k = t_end k / frames.
 
+The last good state: while a run with HDF5 output steps, :class:`Snapshot` keeps a device
+copy of these arrays taken at the start of every batch of steps (``wp.copy``, between
+steps: the step itself stays free of allocation and host reads), i.e. of the last state that
+passed the instability guard. When the guard trips, the snapshot is written in this format
+to ``<scene>.last_good.ckpt.h5``; ``warpsph run --resume <that file>`` continues from it.
+:func:`find_checkpoint` never picks it for a folder (a folder's checkpoint is the regular one).
+
 Why a resumed run is exact: checkpoints are taken between batches of steps only,
 where the state is complete. The neighbour grids are rebuilt from the positions
 at every step (and every reorder), so only the arrays above carry over; restored
@@ -66,6 +73,9 @@ from .params import ConfigError
 SUFFIX = ".ckpt.h5"
 """File name ending of a checkpoint: ``<scene>.ckpt.h5`` next to ``<scene>.h5``."""
 
+LAST_GOOD = ".last_good" + SUFFIX
+"""File name ending of the last good state an instability left: ``<scene>.last_good.ckpt.h5``."""
+
 FORMAT, VERSION = "warpsph-checkpoint", 1
 
 
@@ -86,22 +96,35 @@ def checkpoint_path(out_dir: str, name: str) -> str:
     return os.path.join(out_dir, name + SUFFIX)
 
 
+def last_good_path(out_dir: str, name: str) -> str:
+    """The last good state of scene ``name`` in ``out_dir`` (written when the guard trips)."""
+    return os.path.join(out_dir, name + LAST_GOOD)
+
+
 def find_checkpoint(out_dir: str, name: str | None = None) -> str:
-    """The checkpoint in ``out_dir`` (of scene ``name`` where several are there)."""
+    """The checkpoint in ``out_dir`` (of scene ``name`` where several are there); ``out_dir``
+    may also be a checkpoint file itself (e.g. a ``<scene>.last_good.ckpt.h5``)."""
+    if os.path.isfile(out_dir) and out_dir.endswith(SUFFIX):
+        return out_dir
     if not os.path.isdir(out_dir):
-        raise ConfigError(f"resume: {out_dir!r} is not a folder")
+        raise ConfigError(f"resume: {out_dir!r} is neither a folder nor a checkpoint file (*{SUFFIX})")
     if name is not None:
         path = checkpoint_path(out_dir, name)
         if not os.path.isfile(path):
-            raise ConfigError(f"resume: no checkpoint {path!r}")
+            raise ConfigError(f"resume: no checkpoint {path!r}{_last_good_hint(out_dir)}")
         return path
-    found = sorted(glob.glob(os.path.join(glob.escape(out_dir), "*" + SUFFIX)))
+    found = sorted(p for p in glob.glob(os.path.join(glob.escape(out_dir), "*" + SUFFIX)) if not p.endswith(LAST_GOOD))
     if not found:
-        raise ConfigError(f"resume: no checkpoint (*{SUFFIX}) in {out_dir!r}")
+        raise ConfigError(f"resume: no checkpoint (*{SUFFIX}) in {out_dir!r}{_last_good_hint(out_dir)}")
     if len(found) > 1:
         names = ", ".join(os.path.basename(p)[: -len(SUFFIX)] for p in found)
         raise ConfigError(f"resume: {out_dir!r} holds checkpoints of several scenes ({names}); name one")
     return found[0]
+
+
+def _last_good_hint(out_dir: str) -> str:
+    found = sorted(glob.glob(os.path.join(glob.escape(out_dir), "*" + LAST_GOOD)))
+    return f"; a last good state is there: resume it with --resume {found[0]}" if found else ""
 
 
 def _device_arrays(sim) -> dict[str, wp.array]:
@@ -130,9 +153,21 @@ def checkpoint_bytes(sim) -> int:
     return sum(int(a.capacity) for a in _device_arrays(sim).values())
 
 
+def _host_state(sim) -> dict:
+    """What a checkpoint holds besides the device arrays: the step counter, the initialised
+    flag and each soil layer's damping switch (ended, armed)."""
+    damping = {lay.name: (bool(getattr(lay, "damping_ended", False)), bool(getattr(lay, "damping_armed", False)))
+               for lay in sim.solver.layers if getattr(lay, "damping_on", None) is not None}
+    return {"step": int(sim.state.step), "initialized": bool(sim.state.initialized), "damping": damping}
+
+
 def write_checkpoint(sim, path: str, point: RunPoint) -> None:
     """Write ``sim``'s state and ``point`` to ``path`` atomically (temporary file, fsync, rename)."""
     arrays = {key: arr.numpy() for key, arr in _device_arrays(sim).items()}  # host copies (one sync)
+    _write(sim, path, point, arrays, _host_state(sim))
+
+
+def _write(sim, path: str, point: RunPoint, arrays: dict, host: dict) -> None:
     tmp = path + ".tmp"
     try:
         with h5py.File(tmp, "w", libver=LIBVER) as f:
@@ -140,18 +175,16 @@ def write_checkpoint(sim, path: str, point: RunPoint) -> None:
             a["format"], a["version"], a["warpsph.version"] = FORMAT, VERSION, __version__
             a["scene_toml"] = scene_to_toml(sim.scene)
             a["device"] = sim.device
-            a["step"] = int(sim.state.step)
-            a["initialized"] = bool(sim.state.initialized)
+            a["step"] = host["step"]
+            a["initialized"] = host["initialized"]
             a["frame_count"], a["frames"], a["t_end"] = int(point.frame_count), int(point.frames), float(point.t_end)
             a["h5"], a["usd"] = bool(point.h5), bool(point.usd)
             a["wall_time"] = time.time()
             for key, value in arrays.items():
                 f.create_dataset(key, data=value)
-            for lay in sim.solver.layers:
-                if getattr(lay, "damping_on", None) is not None:
-                    g = f[f"solver/layers/{lay.name}"]
-                    g.attrs["damping_ended"] = bool(getattr(lay, "damping_ended", False))
-                    g.attrs["damping_armed"] = bool(getattr(lay, "damping_armed", False))
+            for name, (ended, armed) in host["damping"].items():
+                g = f[f"solver/layers/{name}"]
+                g.attrs["damping_ended"], g.attrs["damping_armed"] = ended, armed
             ledger = f.create_group("ledger")
             for name, m in sim._mass_start.items():
                 ledger.attrs[name] = float(m)
@@ -226,6 +259,59 @@ def restore(sim, ck: Checkpoint) -> None:
             lay.damping_ended, lay.damping_armed = ck.damping[lay.name]
     sim._mass_start = dict(ck.mass_start)
     wp.synchronize_device(sim.device)
+
+
+class Snapshot:
+    """A device copy of everything a checkpoint holds, for the last good state of a run.
+
+    The copies are allocated once (``__init__``, before the first step); :meth:`take`
+    fills them with ``wp.copy`` (device to device, no host synchronisation) and records the
+    host-side counters; :meth:`restore` copies them back into the live state (array
+    identities kept, so a captured graph stays valid); :meth:`write` writes them as a
+    checkpoint. Memory: one more copy of the state (:func:`checkpoint_bytes`).
+    """
+
+    def __init__(self, sim, point: RunPoint | None = None):
+        self.sim = sim
+        self.point = point  # the run's output position: its frame_count is recorded at take()
+        self._live = _device_arrays(sim)
+        self._copy = {key: wp.empty_like(arr) for key, arr in self._live.items()}
+        self.host = None  # None until the first take()
+        self.frame_count = 0
+
+    @property
+    def taken(self) -> bool:
+        return self.host is not None
+
+    @property
+    def step(self) -> int:
+        return self.host["step"] if self.host is not None else -1
+
+    def take(self) -> None:
+        for key, arr in self._live.items():
+            wp.copy(self._copy[key], arr)
+        self.host = _host_state(self.sim)
+        self.frame_count = self.point.frame_count if self.point is not None else 0
+
+    def restore(self) -> None:
+        for key, arr in self._live.items():
+            wp.copy(arr, self._copy[key])
+        sim, host = self.sim, self.host
+        sim.state.step = host["step"]
+        sim.state.initialized = host["initialized"]
+        for lay in sim.solver.layers:
+            if lay.name in host["damping"]:
+                lay.damping_ended, lay.damping_armed = host["damping"][lay.name]
+
+    def time(self) -> float:
+        return float(self._copy["state/time"].numpy()[0])
+
+    def write(self, path: str) -> None:
+        """The snapshot as a checkpoint (atomically), at the frame count it was taken with."""
+        p = self.point
+        point = RunPoint(out_dir=p.out_dir, frame_count=self.frame_count, frames=p.frames, t_end=p.t_end,
+                         h5=p.h5, usd=p.usd)
+        _write(self.sim, path, point, {key: arr.numpy() for key, arr in self._copy.items()}, self.host)
 
 
 class Checkpointer:

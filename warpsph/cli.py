@@ -4,6 +4,7 @@
     warpsph show NAME                 a built-in scene as TOML (copy, edit, run)
     warpsph run SCENE --out DIR       run a built-in scene or a TOML file
     warpsph run --resume DIR          continue the run in DIR from its last checkpoint
+    warpsph run --resume FILE         ... or from a checkpoint file (a <scene>.last_good.ckpt.h5)
     warpsph critical-head SCENE       ramp the head of a sheet-pile scene, print the critical head
     warpsph piping --out DIR          loose against dense sand beside a sheet pile: runs, table, figures
 """
@@ -74,7 +75,8 @@ def _checkpoint_every(value: float) -> float:
 
 
 def _cmd_resume(args) -> int:
-    """`run --resume DIR [NAME]`: the scene and the run's frames come from the checkpoint."""
+    """`run --resume DIR [NAME]` or `run --resume FILE`: the scene and the run's frames come from
+    the checkpoint."""
     fixed = [flag for flag, value in (("--out", args.out), ("--t-end", args.t_end), ("--frames", args.frames),
                                       ("--usd", args.usd or None), ("--h5/--no-h5", args.h5)) if value is not None]
     if fixed:
@@ -173,7 +175,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "(with --resume: the scene's name, needed only where DIR holds several checkpoints)")
     s.add_argument("--out", default=None, help="output folder (default: ./out)")
     s.add_argument("--resume", metavar="DIR", default=None, help="continue the run in DIR from its last checkpoint "
-                   "(<scene>.ckpt.h5), appending to its HDF5 output")
+                   "(<scene>.ckpt.h5), appending to its HDF5 output; or from a checkpoint file, e.g. the "
+                   "<scene>.last_good.ckpt.h5 an instability left")
     s.add_argument("--checkpoint-every", type=float, default=None, metavar="SECONDS",
                    help="wall-clock seconds between checkpoints (overrides output.checkpoint_every, default 600)")
     s.add_argument("--device", default=None, help="cpu (default; with --resume: the checkpoint's), cuda or cuda:N")

@@ -66,6 +66,9 @@ class SolverConfig:
     variable_h: bool = param(False, doc="update h = h_factor (m/rho)^(1/d) every step")
     reorder_every: int = param(25, doc="sort particles by grid cell every N steps (0 = never)", ge=0)
     max_steps: int = param(0, doc="stop after this many steps (0 = no limit)", ge=0)
+    speed_limit: float = param(0.0, doc="instability guard: the run stops when a particle's speed exceeds this "
+                               "(0 = each layer's wave speed: water c0, soil P-wave speed, i.e. Mach 1 where the "
+                               "model assumes Mach <= 0.1)", unit="m/s", ge=0.0)
 
 
 @dataclass(kw_only=True)

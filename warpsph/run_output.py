@@ -3,7 +3,7 @@ after a checkpoint's frames when a run is resumed), and its checkpointer.
 
 A run fails here, before its first step, when the folder cannot be made (its parent
 is missing or is a file), cannot take a file, or its disk lacks room for the output
-estimated from the first frame (all frames of the HDF5 and USD files, two checkpoints).
+estimated from the first frame (all frames of the HDF5 and USD files, three checkpoints).
 """
 
 from __future__ import annotations
@@ -44,11 +44,11 @@ def check_out_dir(path: str, need_bytes: float = 0.0) -> None:
 
 def output_bytes(sim, sample: Frame, frames: int, usd: bool, h5: bool, k_next: int) -> float:
     """Estimated bytes the run still writes: the HDF5 frames from ``k_next`` on, every USD frame
-    (a resumed USD file is written again), two checkpoints (the current and its replacement)
-    and 10 % plus 1 MB for headers and indices."""
+    (a resumed USD file is written again), three checkpoints (the current, its replacement and
+    the last good state an instability would leave) and 10 % plus 1 MB for headers and indices."""
     per_frame = sum(np.asarray(a).nbytes for fields in sample.layers.values() for a in fields.values())
     count = (frames + 1 - (k_next if k_next > 1 else 0) if h5 else 0) + (frames + 1 if usd else 0)
-    return 1.1 * per_frame * count + (2 * ckp.checkpoint_bytes(sim) if h5 else 0) + 2**20
+    return 1.1 * per_frame * count + (3 * ckp.checkpoint_bytes(sim) if h5 else 0) + 2**20
 
 
 def open_output(sim, out_dir: str, frames: int, t_end: float, usd: bool, h5: bool, k_next: int, sample: Frame):
@@ -68,6 +68,9 @@ def open_output(sim, out_dir: str, frames: int, t_end: float, usd: bool, h5: boo
     stem = os.path.join(out_dir, name)
     paths = ([stem + ".h5", stem + ".xmf"] if h5 else []) + ([stem + ".usdc"] if usd else [])
     if sim.resume_point is None:
+        stale = ckp.last_good_path(out_dir, name)  # an earlier run's, whose frames this run overwrites
+        if os.path.exists(stale):
+            os.remove(stale)
         recorders = open_recorders(info, h5=stem + ".h5" if h5 else None, usd=stem + ".usdc" if usd else None)
     else:  # checkpoints come with HDF5 output only: h5 is on
         recorders = [RecorderHDF5(stem + ".h5", info, keep_frames=k_next)]

@@ -7,10 +7,16 @@
     summary = sim.run(out_dir="out", frames=10, t_end=0.1)
 
 Steps run in batches with one host synchronisation per batch (to read t and
-dt); on CUDA each step is a captured graph. Every frame is checked: non-finite
-values or particles outside the domain stop the run with an
+dt); on CUDA each step is a captured graph. Every batch and every frame is checked:
+non-finite values, a particle outside the domain or a speed above
+``solver.speed_limit`` (default: the layer's wave speed) stop the run with an
 :class:`~warpsph.solver.InstabilityError` that names the layer, the particle, the
-time and the quantity, after the frames before it were written.
+time, the step and the quantity, after the frames before it were written. With HDF5
+output the run also keeps a device copy of the state at the start of each batch
+(the last state that passed the guard, warpsph.checkpoint.Snapshot); when the guard
+trips it replays that batch step by step to name the first step that fails, and
+writes the copy to ``<scene>.last_good.ckpt.h5``, which ``warpsph run --resume
+<file>`` continues.
 
 With HDF5 output a run writes checkpoints (warpsph.checkpoint) between batches,
 every ``output.checkpoint_every`` wall seconds, at its end and on Ctrl-C (which
@@ -39,7 +45,7 @@ from .io.frame import Frame, LayerInfo, OutputInfo
 from .model import PHASE_WALL
 from .params import ConfigError
 from .run_output import open_output
-from .solver import InstabilityError, Solver
+from .solver import InstabilityError, Solver, speed_error
 from .smoothing import SUPPORT
 
 BATCH_MAX = 200
@@ -139,6 +145,7 @@ class Simulation:
             self.use_graph = False
         self._graph = None
         self._resume = None  # a RunPoint after resume(): where run() continues
+        self._snapshot = None  # a checkpoint.Snapshot during run() with HDF5 output: the last good state
         self.reservoirs = None
         if scene.reservoir is not None:
             from .reservoir import Reservoirs  # noqa: PLC0415
@@ -149,7 +156,8 @@ class Simulation:
     def resume(cls, out_dir: str, name: str | None = None, device: str | None = None,
                graph: bool | None = None) -> "Simulation":
         """The run in ``out_dir`` at its last checkpoint (of scene ``name`` where the folder holds
-        several); :meth:`run` then continues its frames in the same HDF5 file.
+        several); :meth:`run` then continues its frames in the same HDF5 file. ``out_dir`` may
+        also name a checkpoint file, e.g. the ``<scene>.last_good.ckpt.h5`` an instability left.
 
         The scene, the frame count and t_end come from the checkpoint; ``device`` defaults to
         the checkpoint's. On the CPU the continued run equals an uninterrupted one bit for bit.
@@ -158,7 +166,7 @@ class Simulation:
         scene = load_scene(ck.scene_toml, is_text=True)
         sim = cls(scene, device=ck.device if device is None else device, graph=graph)
         ckp.restore(sim, ck)
-        ck.point.out_dir = out_dir
+        ck.point.out_dir = (os.path.dirname(ck.path) or ".") if os.path.isfile(out_dir) else out_dir
         sim._resume = ck.point
         return sim
 
@@ -230,31 +238,57 @@ class Simulation:
                 lay.set_damping(False)
                 lay.damping_ended = True
 
+    def _step_in_batch(self):
+        """One step of a batch with what runs between steps (reorder, reservoir transfer)."""
+        st = self.state
+        every = self.scene.solver.reorder_every
+        res = self.reservoirs
+        if every and st.step % every == 0:
+            self.solver.reorder(st)
+        if res is not None and st.step % res.config.every == 0:
+            res.transfer(st)
+        self._one_step()
+
     def _advance(self, t_target: float, on_batch=None):
         st = self.state
         self.solver.set_stop_time(st, t_target)
-        every = self.scene.solver.reorder_every
         max_steps = self.scene.solver.max_steps
+        snap = self._snapshot
         while True:
             t, dt = st.time_host(), st.dt_host()
             if dt <= 0.0 or t_target - t <= 1e-6 * dt:
                 break
             n = int(min(max(1, math.ceil((t_target - t) / dt)), BATCH_MAX))
-            res = self.reservoirs
+            if snap is not None:
+                snap.take()  # the state that passed the last check: the last good one
             for _ in range(n):
-                if every and st.step % every == 0:
-                    self.solver.reorder(st)
-                if res is not None and st.step % res.config.every == 0:
-                    res.transfer(st)
-                self._one_step()
+                self._step_in_batch()
                 if max_steps and st.step >= max_steps:
                     break
-            self.solver.check(st)
+            try:
+                self.solver.check(st)
+            except InstabilityError as exc:
+                if snap is None:
+                    raise
+                self._first_failure(snap, st.step, exc)
             self._damping_by_speed()
             if on_batch is not None:
                 on_batch(st.time_host())
             if max_steps and st.step >= max_steps:
                 break
+
+    def _first_failure(self, snap, step_end: int, exc: InstabilityError):
+        """The guard tripped at the end of a batch: replay the batch from ``snap`` (its start)
+        with a check after every step and raise the first step's error, which names the
+        particle where the bad value appeared, not one it spread to in the steps after (a NaN
+        crosses one support radius per step). The replay takes the same steps (on the CPU bit
+        for bit); if it passes the batch without a trip (nondeterministic atomics on a GPU),
+        the batch end's error stands. The snapshot itself is left as it was."""
+        snap.restore()
+        while self.state.step < step_end:
+            self._step_in_batch()
+            self.solver.check(self.state)
+        raise exc
 
     # ---- output -----------------------------------------------------------------
 
@@ -328,11 +362,13 @@ class Simulation:
                           attributes=attrs)
 
     def check_frame(self, frame: Frame):
-        """Stop on non-finite values or particles outside the domain (by one support radius)."""
+        """Stop on non-finite values, particles outside the domain (by one support radius) or a
+        speed above the guard's bound (``solver.speed_limit``; Solver.speed_limits)."""
         margin = SUPPORT * self.model.h_factor * self.model.dx + 1e-6
         lo = self.model.domain_lo - margin
         hi = self.model.domain_hi + margin
         d = self.model.dim
+        limits = dict(zip((lay.name for lay in self.solver.layers), self.solver.speed_limits()))
         for name, f in frame.layers.items():
             for qty in ("position", "velocity", "pressure", "density"):
                 a = f[qty].reshape(len(f[qty]), -1)
@@ -340,14 +376,37 @@ class Simulation:
                 if bad.any():
                     k = int(np.argmax(bad))
                     raise InstabilityError(f"layer {name!r}: non-finite {qty} at particle {int(f['id'][k])} "
-                                           f"at t = {frame.time:.6g} s (step {frame.step})")
+                                           f"at t = {frame.time:.6g} s (step {frame.step})", layer=name,
+                                           particle=int(f["id"][k]), time=frame.time, step=frame.step,
+                                           quantity=qty)
             x = f["position"][:, :d]
             out = ((x < lo[:d]) | (x > hi[:d])).any(axis=1)
             if out.any():
                 k = int(np.argmax(out))
                 raise InstabilityError(f"layer {name!r}: particle {int(f['id'][k])} left the domain at "
                                        f"x = {x[k].tolist()} at t = {frame.time:.6g} s (step {frame.step}); "
-                                       f"{int(out.sum())} particle(s) outside")
+                                       f"{int(out.sum())} particle(s) outside", layer=name,
+                                       particle=int(f["id"][k]), time=frame.time, step=frame.step,
+                                       quantity="position")
+            if len(f["velocity"]) and np.linalg.norm(f["velocity"], axis=1).max() > limits[name]:
+                raise speed_error(name, f["velocity"], f["id"], limits[name], self.solver.speed_limit_source,
+                                  frame.time, frame.step)
+
+    def _write_last_good(self, exc: InstabilityError, out_dir: str, ck):
+        """Write the snapshot (the last state that passed the guard) to
+        ``<out_dir>/<scene>.last_good.ckpt.h5`` and name it in ``exc``'s message."""
+        snap = self._snapshot
+        if snap is None:
+            return
+        if not snap.taken:  # the initial state fails: nothing good to keep
+            exc.args = (str(exc) + "; no state passed the guard, so no last good state was written",)
+            return
+        path = ckp.last_good_path(out_dir, self.scene.scene.name)
+        if ck.before_write is not None:
+            ck.before_write()  # the frames it counts on disk first, as for a checkpoint
+        snap.write(path)
+        exc.last_good = path
+        exc.args = (str(exc) + _last_good_note(path, snap.time(), snap.step),)
 
     def run(self, out_dir: str | None = None, frames: int | None = None, t_end: float | None = None,
             usd: bool | None = None, h5: bool | None = None, progress: bool = True,
@@ -361,6 +420,9 @@ class Simulation:
         ``summary.stopped``; :meth:`resume` continues it).
         After :meth:`resume` the run continues from its checkpoint: the arguments default to the
         checkpoint's and must agree with them.
+        When the instability guard trips (:class:`~warpsph.solver.InstabilityError`), a run with
+        HDF5 output first writes ``<out_dir>/<scene>.last_good.ckpt.h5``, the state at the start
+        of the batch of steps that failed (the error's ``last_good``; :meth:`resume` takes it).
         """
         out = self.scene.output
         resume = self._resume
@@ -387,6 +449,7 @@ class Simulation:
         first = self.frame()
         if out_dir is not None and (usd or h5):
             recorders, paths, ck = open_output(self, out_dir, frames, t_end, usd, h5, k_next, first)
+        self._snapshot = ckp.Snapshot(self, ck.point) if ck is not None else None
         bar = None
         if progress:
             from tqdm import tqdm
@@ -439,8 +502,12 @@ class Simulation:
                         break
                 if ck is not None:
                     ck.write()  # the end, or where a later resume() continues
+        except InstabilityError as exc:
+            self._write_last_good(exc, out_dir, ck)
+            raise
         finally:
             self._resume = None  # consumed: a later run() starts a new output
+            self._snapshot = None
             for r in recorders:
                 r.close()
             if bar is not None:
@@ -452,6 +519,11 @@ class Simulation:
                           sim_time=self.state.time_host(), wall_time=time.perf_counter() - t0, frames=written,
                           outputs=paths, ledger=self.mass_ledger(self._mass_start), frames_total=frames,
                           checkpoint=ck.path if ck is not None else "", out_dir=out_dir or "", stopped=stopped)
+
+
+def _last_good_note(path: str, t: float, step: int) -> str:
+    return (f"; the last good state (t = {t:.6g} s, step {step}) is in {path}: continue from it with "
+            f"`warpsph run --resume {path}`")
 
 
 def _bar_to(bar, t):

@@ -27,6 +27,8 @@ The porosity and coupling passes run only in a scene with both water and soil
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import warp as wp
 
@@ -175,31 +177,65 @@ class Solver:
         for lay in self.layers:
             lay.reorder(state)
 
+    def speed_limits(self) -> list[float]:
+        """The instability guard's speed bound of each layer [m/s]: ``solver.speed_limit``, or
+        (0) the layer's wave speed (water c0, soil P-wave speed). A weakly compressible model
+        is set up for |v| <= 0.1 c0; a particle at c0 is a run gone wrong, not a flow. A rigid
+        soil layer does not move: no bound."""
+        own = self.config.speed_limit
+        return [math.inf if getattr(lay, "rigid", False) else own if own > 0.0 else lay.time_step_limits()[1]
+                for lay in self.layers]
+
     def check(self, state: State):
-        """Raise InstabilityError if the last step left non-finite values or a particle
-        outside the domain (reads the statistics: one host synchronisation)."""
+        """Raise InstabilityError if the last step left non-finite values, a particle outside
+        the domain or a speed above :meth:`speed_limits` (reads the last step's statistics:
+        one host synchronisation; the particle is looked up only when the guard trips)."""
         s = self.stats.numpy()
-        for lay in self.layers:
+        for lay, limit in zip(self.layers, self.speed_limits()):
             if s[lay.stats_offset + 2] != 0.0:
                 raise_instability(self.model, state, lay.name)
+            if s[lay.stats_offset] > limit:
+                raise_speed(state, lay.name, limit, self.speed_limit_source)
+
+    @property
+    def speed_limit_source(self) -> str:
+        """Where the speed bound comes from, for the guard's message."""
+        return ("solver.speed_limit" if self.config.speed_limit > 0.0
+                else "the layer's wave speed (solver.speed_limit = 0)")
 
 
 class InstabilityError(RuntimeError):
-    """The run produced non-finite values or particles left the domain."""
+    """The run produced non-finite values, a runaway speed or particles outside the domain.
+
+    Attributes (None where unknown): ``layer``, ``particle`` (its id), ``time`` [s], ``step``,
+    ``quantity`` ("position", "velocity", "density", "acceleration", "speed", "domain" ...),
+    and, after :meth:`warpsph.Simulation.run`, ``last_good``: the checkpoint file of the last
+    state that passed the guard ("" if none was written).
+    """
+
+    def __init__(self, message: str, layer=None, particle=None, time=None, step=None, quantity=None):
+        super().__init__(message)
+        self.layer, self.particle, self.time, self.step, self.quantity = layer, particle, time, step, quantity
+        self.last_good = ""
 
 
 def raise_instability(model: Model, state: State, layer: str):
     ls = state.layers[layer]
     t = state.time_host()
-    for qty, arr in (("position", ls.particle_position), ("velocity", ls.particle_velocity),
-                     ("density", ls.particle_density), ("acceleration", ls.particle_acceleration)):
-        a = arr.numpy()
-        bad = ~np.isfinite(a.reshape(len(a), -1)).all(axis=1)
-        if bad.any():
-            k = int(np.argmax(bad))
+    info = dict(layer=layer, time=t, step=state.step)
+    quantities = (("position", ls.particle_position), ("velocity", ls.particle_velocity),
+                  ("density", ls.particle_density), ("acceleration", ls.particle_acceleration))
+    bad = {qty: ~np.isfinite(arr.numpy().reshape(len(arr), -1)).all(axis=1) for qty, arr in quantities}
+    for qty, b in bad.items():
+        if b.any():
+            k = int(np.argmax(b))
             pid = int(ls.particle_id.numpy()[k])
-            raise InstabilityError(f"layer {layer!r}: non-finite {qty} at particle {pid} at t = {t:.6g} s "
-                                   f"(step {state.step}); {int(bad.sum())} particle(s) affected")
+            also = [q for q, bq in bad.items() if q != qty and bq[k]]
+            names = ", ".join([qty] + also)
+            count = int(np.logical_or.reduce(list(bad.values())).sum())
+            raise InstabilityError(f"layer {layer!r}: non-finite {names} at particle {pid} at t = {t:.6g} s "
+                                   f"(step {state.step}); {count} particle(s) affected",
+                                   particle=pid, quantity=qty, **info)
     x = ls.particle_position.numpy()[:, : model.dim]
     r = model.space.radius
     out = ((x < model.domain_lo[: model.dim] - r) | (x > model.domain_hi[: model.dim] + r)).any(axis=1)
@@ -208,5 +244,26 @@ def raise_instability(model: Model, state: State, layer: str):
         pid = int(ls.particle_id.numpy()[k])
         raise InstabilityError(f"layer {layer!r}: particle {pid} left the domain at x = {x[k].tolist()} at "
                                f"t = {t:.6g} s (step {state.step}); {int(out.sum())} particle(s) outside "
-                               f"[{model.domain_lo[:model.dim].tolist()}, {model.domain_hi[:model.dim].tolist()}]")
-    raise InstabilityError(f"layer {layer!r}: non-finite values at t = {t:.6g} s (step {state.step})")
+                               f"[{model.domain_lo[:model.dim].tolist()}, {model.domain_hi[:model.dim].tolist()}]",
+                               particle=pid, quantity="position", **info)
+    raise InstabilityError(f"layer {layer!r}: non-finite values at t = {t:.6g} s (step {state.step})",
+                           quantity="unknown", **info)
+
+
+def raise_speed(state: State, layer: str, limit: float, source: str):
+    """The fastest particle of ``layer`` is above ``limit`` [m/s]: say which, where and when."""
+    ls = state.layers[layer]
+    raise speed_error(layer, ls.particle_velocity.numpy(), ls.particle_id.numpy(), limit, source,
+                      state.time_host(), state.step)
+
+
+def speed_error(layer: str, velocity: np.ndarray, ids: np.ndarray, limit: float, source: str, t: float,
+                step: int) -> InstabilityError:
+    """The error for a speed above ``limit`` [m/s], naming the fastest particle (host arrays)."""
+    speed = np.linalg.norm(velocity, axis=1)
+    k = int(np.argmax(speed))
+    pid = int(ids[k])
+    return InstabilityError(f"layer {layer!r}: speed {speed[k]:.4g} m/s at particle {pid} at t = {t:.6g} s "
+                            f"(step {step}) is above {limit:.4g} m/s, {source}; "
+                            f"{int((speed > limit).sum())} particle(s) above it",
+                            layer=layer, particle=pid, time=t, step=step, quantity="speed")
