@@ -23,7 +23,9 @@ case ${1:-sweep} in
     done
     s hold_rigid_5mm_loose hold sheet-pile-loose --rigid --dx 0.005 --t-end 4 --frames 40
     wait
-    for f in "$OUT"/sweep/*.txt; do echo "$(basename "$f"): $(tail -n 1 "$f")"; done ;;
+    for f in "$OUT"/sweep/*.txt; do echo "$(basename "$f"): $(tail -n 1 "$f")"; done
+    # the device tool returns only a few files: pack the series into one
+    tar czf "$OUT/sweep.tgz" -C "$OUT" sweep && rm -rf "$OUT/sweep" ;;
   fine)
     # the 1.3e5-particle loose/dense pair side by side, captured as graphs if the probe agrees
     G=""
@@ -34,7 +36,8 @@ case ${1:-sweep} in
         --frames 40 $G --json "$OUT/fine_$sc.json" > "$OUT/fine_$sc.txt" 2>&1 &
     done
     wait
-    tail -n 2 "$OUT"/fine_*.txt ;;
+    tail -n 2 "$OUT"/fine_*.txt
+    tar czf "$OUT/fine.tgz" -C "$OUT" probe.txt fine_loose.json fine_dense.json fine_loose.txt fine_dense.txt ;;
   compare)
     t0=$(date +%s)
     timeout "$T" python3 -m warpsph.cli piping --device cuda:0 --dx ${DX:-0.00125} --t-end ${TEND:-2.0} \
