@@ -43,6 +43,6 @@ case ${1:-sweep} in
     timeout "$T" python3 -m warpsph.cli piping --device cuda:0 --dx ${DX:-0.00125} --t-end ${TEND:-2.0} \
       --out "$OUT/piping" --quiet 2>&1 | tee "$OUT/piping.txt"
     echo "piping wall $(( $(date +%s) - t0 )) s"
-    rm -f "$OUT"/piping/*/*.xmf
+    rm -f "$OUT"/piping/*/*.xmf "$OUT"/piping/*/*.ckpt.h5
     find "$OUT/piping" -name '*.h5' -size +40M -delete ;;
 esac
