@@ -43,6 +43,7 @@ def main(argv=None):
     ap.add_argument("--frames", type=int, default=60)
     ap.add_argument("--stop", type=float, default=None, help="ramp: stop once the prism heave exceeds this [m]")
     ap.add_argument("--rigid", action="store_true", help="rigid skeleton (law = rigid): the seepage field alone")
+    ap.add_argument("--stress-diffusion", type=float, default=None, help="soil stress diffusion zeta (default: the scene's)")
     ap.add_argument("--graph", action="store_true", help="capture the step as a CUDA graph (warp >= 1.20)")
     ap.add_argument("--json", required=True)
     args = ap.parse_args(argv)
@@ -53,6 +54,8 @@ def main(argv=None):
     dx = sc.solver.dx
     if args.rigid:
         sc.soil.law = "rigid"
+    if args.stress_diffusion is not None:
+        sc.soil.stress_diffusion = args.stress_diffusion
     check_lattice(sc)
     ref = reference_or_nan(sc)  # nan without scipy: pass --h-start/--h-end
     if args.mode == "ramp":
