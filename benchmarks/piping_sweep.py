@@ -18,11 +18,13 @@ import argparse
 import json
 import math
 import time
+import tomllib
 
 import numpy as np
 import warp as wp
 
 import warpsph
+from warpsph.config import scene_from_dict, scene_to_toml
 from warpsph.piping import (PileGeometry, check_lattice, max_ramp_head, prism_base_head, prism_base_stress, prism_heave,
                             ramp_scene, reference_or_nan, with_head)
 from warpsph.reservoir import free_water_heads
@@ -56,6 +58,7 @@ def main(argv=None):
         sc.soil.law = "rigid"
     if args.stress_diffusion is not None:
         sc.soil.stress_diffusion = args.stress_diffusion
+    sc = scene_from_dict(tomllib.loads(scene_to_toml(sc)))  # the overrides checked by name and range
     check_lattice(sc)
     ref = reference_or_nan(sc)  # nan without scipy: pass --h-start/--h-end
     if args.mode == "ramp":

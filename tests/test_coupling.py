@@ -132,7 +132,9 @@ def test_captured_coupled_step_matches_direct_steps(device):
     float32 round-off of the neighbour sums (1e-5 of each field's scale). With warp 1.19 the
     captured CUDA step lost the water grid's neighbours (benchmarks/NOTES.md): the water
     ghost pressure was 0 instead of ~900 Pa after one step, which this would catch."""
-    if tuple(int(v) for v in __import__("warp").__version__.split(".")[:2]) < (1, 20):
+    from warpsph.simulation import _warp_version
+
+    if _warp_version() < (1, 20):
         pytest.skip("coupled capture needs warp >= 1.20")
     fields = []
     for graph in (False, True):

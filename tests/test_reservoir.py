@@ -101,7 +101,10 @@ def test_moved_water_fills_the_lowest_columns():
     r.level, r.level_end, r.ramp_time, r.dx, r.columns, r.rho0 = 0.2, 0.2, 0.0, 0.01, 5, 1000.0
     top = wp.array([0.30, 0.28, 0.31, -1.0e30, 0.28], dtype=float, device="cpu")
     order = wp.zeros(5, dtype=wp.int32, device="cpu")
-    for cursor, expected in ((0, [3, 1, 4, 0, 2]), (2, [3, 4, 1, 0, 2])):
+    heights = top.numpy()
+    for cursor in (0, 2):  # reference: sort by (height, distance from the cursor round the columns)
+        expected = sorted(range(5), key=lambda c: (heights[c], (c - cursor) % 5))
+        assert expected == ([3, 1, 4, 0, 2] if cursor == 0 else [3, 4, 1, 0, 2])  # ties 1 / 4 swap with the cursor
         wp.launch(kr.reservoir_order, dim=5, device="cpu",
                   inputs=[r, top, wp.array([cursor], dtype=wp.int32, device="cpu")], outputs=[order])
         assert order.numpy().tolist() == expected, cursor

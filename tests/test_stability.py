@@ -69,7 +69,7 @@ def test_dam_break_to_T10_coarse():
     PE_0 - M g L/4, the drop to water 0.5 L deep over the tank). Allowance on top: the
     Verlet energy error of the acoustic oscillations, (omega dt)^2/8 <= 12 % of their energy
     (omega dt <= 1 at cfl 0.25), which is of order IE_0: 1e-3 E_a is 4x that. Measured: KE +
-    PE never exceeds KE_0 + PE_0 by more than 0.11 % of E_a (at T = 0.25, IE_0 released); it
+    PE never exceeds KE_0 + PE_0 by more than 0.13 % of E_a (at T = 0.25, IE_0 released); it
     has lost 12 % by T = 3 and 55 % by T = 10. IE itself is not bounded usefully here:
     splashing particles lose density by continuity (rho down to 0.47 rho0 at T = 8.75). At the
     scene's own dx = L/25 that goes further and the guard stops the run at T = 5.85: a clump of
@@ -295,9 +295,7 @@ def test_sheet_pile_dense_held():
                 top = x[x[:, 0] < xp - half, 1].max()
                 crossed &= ~((side0[name] > 0) & (x[:, 1] > top - 3 * sc.solver.dx))
             assert not crossed.any(), (name, np.flatnonzero(crossed)[:5])
-    led = sim.mass_ledger()["water"]
-    assert led["in"] == led["out"]
-    _assert_ledger_exact(sim)
+    _assert_ledger_exact(sim)  # (in = out always: the reservoirs move water within the layer)
 
 
 def test_energy_and_spacing_measures():

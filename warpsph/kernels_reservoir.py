@@ -62,8 +62,9 @@ def reservoir_order(res: ReservoirParams, top: wp.array(dtype=float), cursor: wp
                     order: wp.array(dtype=wp.int32)):
     """order[r] = the upstream column of rank r by surface height, lowest first (empty columns
     first; ties from the cursor on, round-robin): moved water fills the troughs, which damps
-    the reservoir's sloshing instead of pumping it (a fixed left-to-right sweep of single
-    particles forced the basin's sloshing and splashed water out of the tank at H > 0.24 m)."""
+    the reservoir's sloshing instead of pumping it (suspected: the earlier fixed left-to-right
+    sweep forced the basin's sloshing; three ramps splashed water out of the tank above
+    H = 0.24 m with it, one rerun with this order did not: benchmarks/RESULTS.md)."""
     c = wp.tid()
     tc = top[c]
     pc = (c - cursor[0] + res.columns) % res.columns

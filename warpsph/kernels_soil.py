@@ -273,8 +273,10 @@ def soil_momentum(
     (checkerboard) stress mode in full, whose SPH gradient is zero. Written here,
     where neighbour stresses are read, and applied in the next rates pass. Wall
     ghosts take part (their stress continues the field); where the support is
-    truncated (Shepard sum < 0.95, a free surface) the term is left out: there the one-sided sum acts as a first derivative and
-    drifts the lateral stress, which no force restores.
+    truncated (Shepard sum < 0.95, a free surface) the term is left out: there the
+    one-sided sum acts as a first derivative and drifts the lateral stress, which no
+    force restores. Near a pile tip it made the soil creep (~2 mm/s): the piping scenes
+    set zeta = 0 (benchmarks/RESULTS.md, 2026-12-15).
     """
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)

@@ -68,9 +68,10 @@ def open_output(sim, out_dir: str, frames: int, t_end: float, usd: bool, h5: boo
     stem = os.path.join(out_dir, name)
     paths = ([stem + ".h5", stem + ".xmf"] if h5 else []) + ([stem + ".usdc"] if usd else [])
     if sim.resume_point is None:
-        stale = ckp.last_good_path(out_dir, name)  # an earlier run's, whose frames this run overwrites
-        if os.path.exists(stale):
-            os.remove(stale)
+        # an earlier run's checkpoints, whose frames this run overwrites: --resume must not find them
+        for stale in (ckp.last_good_path(out_dir, name), ckp.checkpoint_path(out_dir, name)):
+            if os.path.exists(stale):
+                os.remove(stale)
         recorders = open_recorders(info, h5=stem + ".h5" if h5 else None, usd=stem + ".usdc" if usd else None)
     else:  # checkpoints come with HDF5 output only: h5 is on
         recorders = [RecorderHDF5(stem + ".h5", info, keep_frames=k_next)]

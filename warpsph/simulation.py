@@ -442,6 +442,9 @@ class Simulation:
             raise ConfigError(f"t_end = {t_end}: must be > 0 [s]")
         usd = out.usd if usd is None else usd
         h5 = out.h5 if h5 is None else h5
+        if stop_after_frame is not None and not (h5 and out_dir and 1 <= stop_after_frame < frames):
+            raise ConfigError(f"stop_after_frame = {stop_after_frame}: needs HDF5 output to a folder (its checkpoint "
+                              f"is what resume continues) and 1 <= stop_after_frame < frames = {frames}")
         k_next = 1 if resume is None else resume.frame_count  # the next frame to write (0: the initial one)
         recorders, paths, ck = [], [], None
         if (usd or h5) and out_dir is None:
