@@ -3,6 +3,7 @@
 #   OUT=... bash benchmarks/gpu_piping.sh sweep     # ramps and constant-head runs side by side (JSON series)
 #   OUT=... bash benchmarks/gpu_piping.sh fine        # loose/dense at 1.3e5 particles side by side (graph if it checks)
 #   OUT=... bash benchmarks/gpu_piping.sh compare   # warpsph piping at 1e5 particles, alone on the card
+#   OUT=... bash benchmarks/gpu_piping.sh converge  # graph probe, then holds at dx 2.5/1.25 mm and slow ramps, side by side
 set -uo pipefail
 export PYTHONPATH=$HOME/warp-site:$PWD PYTHONUNBUFFERED=1 WARP_CACHE_PATH=$HOME/wc
 OUT=${OUT:-/tmp/out}; mkdir -p "$OUT/sweep"
@@ -38,10 +39,29 @@ case ${1:-sweep} in
     wait
     tail -n 2 "$OUT"/fine_*.txt
     tar czf "$OUT/fine.tgz" -C "$OUT" probe.txt fine_loose.json fine_dense.json fine_loose.txt fine_dense.txt ;;
+  converge)
+    # everything stops by END (seconds after the start; the device call's limit is 600 s)
+    END=$(( $(date +%s) + ${BUDGET:-540} ))
+    G=""
+    if timeout 200 python3 benchmarks/probe_graph.py 0.00125 > "$OUT/probe.txt" 2>&1; then G="--graph"; fi
+    cat "$OUT/probe.txt"
+    left=$(( END - $(date +%s) - 15 ))
+    s() { local name=$1; shift; timeout "$left" python3 benchmarks/piping_sweep.py "$@" $G --json "$OUT/sweep/$name.json" > "$OUT/sweep/$name.txt" 2>&1 & }
+    for sc in loose dense; do
+      if [ $sc = loose ]; then hr="--h-start 0.12 --h-end 0.28"; else hr="--h-start 0.14 --h-end 0.30"; fi
+      s hold_1p25mm_$sc hold sheet-pile-$sc --dx 0.00125 --t-end 2 --frames 40
+      s hold_2p5mm_$sc hold sheet-pile-$sc --dx 0.0025 --t-end 3 --frames 60
+      s ramp6_5mm_$sc ramp sheet-pile-$sc --dx 0.005 --ramp-time 6 --frames 120 $hr
+      s ramp4_2p5mm_$sc ramp sheet-pile-$sc --dx 0.0025 --ramp-time 4 --frames 80 $hr
+    done
+    wait
+    for f in "$OUT"/sweep/*.txt; do echo "$(basename "$f"): $(tail -n 1 "$f")"; done
+    cp "$OUT/probe.txt" "$OUT/sweep/"
+    tar czf "$OUT/converge.tgz" -C "$OUT" sweep && rm -rf "$OUT/sweep" ;;
   compare)
     t0=$(date +%s)
     timeout "$T" python3 -m warpsph.cli piping --device cuda:0 --dx ${DX:-0.00125} --t-end ${TEND:-2.0} \
-      --out "$OUT/piping" --quiet 2>&1 | tee "$OUT/piping.txt"
+      --out "$OUT/piping" --quiet ${GRAPH:-} 2>&1 | tee "$OUT/piping.txt"
     echo "piping wall $(( $(date +%s) - t0 )) s"
     rm -f "$OUT"/piping/*/*.xmf "$OUT"/piping/*/*.ckpt.h5
     find "$OUT/piping" -name '*.h5' -size +40M -delete ;;

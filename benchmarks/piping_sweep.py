@@ -87,7 +87,7 @@ def main(argv=None):
         rec["t"].append(t)
         rec["H"].append(hu - hd)
         rec["heave"].append(heave)
-        rec["dmax"].append(float(np.abs(fr.layers["soil"]["displacement"]).max()))
+        rec["dmax"].append(float(np.linalg.norm(fr.layers["soil"]["displacement"], axis=1).max()))  # largest |u|
         rec["base_stress"].append(prism_base_stress(fr, geom, dx))
         rec["base_head"].append(prism_base_head(fr, geom, dx, sc.water.density, hd))
         moved = sim.reservoirs.moved_mass() if sim.reservoirs is not None else 0.0

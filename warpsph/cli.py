@@ -62,7 +62,7 @@ def _cmd_run(args) -> int:
     wp.config.log_level = wp.LOG_INFO if args.verbose else wp.LOG_WARNING
     from .simulation import Simulation
 
-    sim = Simulation(scene, device=args.device or "cpu")
+    sim = Simulation(scene, device=args.device or "cpu", graph=_graph(args))
     summary = sim.run(out_dir=args.out or "out", progress=not args.quiet)
     print(summary.text())
     return 0
@@ -134,9 +134,15 @@ def _cmd_critical_head(args) -> int:
         if not args.quiet:
             print(f"t = {t:8.4f} s   H = {h:.4f} m   prism heave = {heave * 1e3:8.3f} mm", flush=True)
 
-    result = critical_head(scene, device=args.device, threshold=args.threshold, progress=show)
+    result = critical_head(scene, device=args.device, threshold=args.threshold, progress=show, graph=_graph(args))
     print(result.text())
     return 0
+
+
+def _graph(args):
+    """--graph: capture each step as a CUDA graph (coupled scenes: warp >= 1.20); default: the
+    Simulation's choice (captured on CUDA, except coupled scenes)."""
+    return True if getattr(args, "graph", False) else None
 
 
 def _check_dx(dx) -> None:
@@ -155,7 +161,8 @@ def _cmd_piping(args) -> int:
         raise ConfigError(f"--t-end = {args.t_end}: must be > 0 [s]")
     _check_dx(args.dx)
     os.makedirs(args.out, exist_ok=True)
-    report = compare_piping(args.out, device=args.device, t_end=args.t_end, progress=not args.quiet, dx=args.dx)
+    report = compare_piping(args.out, device=args.device, t_end=args.t_end, progress=not args.quiet, dx=args.dx,
+                            graph=_graph(args))
     print(report)
     return 0
 
@@ -185,6 +192,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--usd", action="store_true", help="also write a USD point-cloud animation (.usdc)")
     s.add_argument("--h5", dest="h5", action="store_true", default=None, help="write HDF5 frames (default on)")
     s.add_argument("--no-h5", dest="h5", action="store_false", help="do not write HDF5")
+    s.add_argument("--graph", action="store_true", help="capture each step as a CUDA graph (CUDA only; coupled "
+                   "scenes need warp >= 1.20; default: captured except coupled scenes)")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.add_argument("--verbose", action="store_true", help="show Warp's messages (kernel compilation, devices)")
     s.set_defaults(func=_cmd_run)
@@ -203,6 +212,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "output.frames)")
     s.add_argument("--threshold", type=float, default=None, help="onset heave [m] (default: dx)")
     s.add_argument("--dx", type=float, default=None, help="particle spacing [m] (default: the scene's)")
+    s.add_argument("--graph", action="store_true", help="capture each step as a CUDA graph (CUDA only; coupled "
+                   "scenes need warp >= 1.20; default: captured except coupled scenes)")
     s.add_argument("--quiet", action="store_true", help="no per-frame lines")
     s.set_defaults(func=_cmd_critical_head)
     s = sub.add_parser("piping", help="the paper's result: sheet-pile-loose against sheet-pile-dense at one head",
@@ -215,6 +226,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--t-end", type=float, default=None, help="end time [s] of both runs (default: the scenes')")
     s.add_argument("--dx", type=float, default=None, help="particle spacing [m] of both runs (default: the "
                    "scenes', 5 mm; 1.25 mm gives 1.3e5 particles; dx must divide the pile's 5 mm)")
+    s.add_argument("--graph", action="store_true", help="capture each step as a CUDA graph (CUDA only; coupled "
+                   "scenes need warp >= 1.20; default: captured except coupled scenes)")
     s.add_argument("--quiet", action="store_true", help="no progress bars")
     s.add_argument("--verbose", action="store_true", help="show Warp's messages")
     s.set_defaults(func=_cmd_piping)

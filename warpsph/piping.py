@@ -228,10 +228,10 @@ def ramp_scene(scene, h_start: float, h_end: float, ramp_time: float):
 
 
 def critical_head(scene, device=None, threshold: float | None = None, stop_at_onset: bool = True,
-                  progress=None) -> CriticalHeadResult:
+                  progress=None, graph: bool | None = None) -> CriticalHeadResult:
     """Ramp the head difference (the scene's reservoir ramp) and find the onset of heave.
 
-    ``progress``: optional callable(t, H, heave) per frame.
+    ``progress``: optional callable(t, H, heave) per frame; ``graph``: as for ``Simulation``.
     """
     import time as _time  # noqa: PLC0415
 
@@ -247,7 +247,7 @@ def critical_head(scene, device=None, threshold: float | None = None, stop_at_on
     dx = scene.solver.dx
     threshold = dx if threshold is None else threshold
     t0 = _time.perf_counter()
-    sim = Simulation(scene, device)
+    sim = Simulation(scene, device, graph=graph)
     times, heads, heaves = [], [], []
     onset_t, h_c = math.nan, math.nan
     n = scene.output.frames
@@ -272,10 +272,11 @@ def critical_head(scene, device=None, threshold: float | None = None, stop_at_on
 
 
 def compare_piping(out_dir: str, device=None, t_end: float | None = None, progress: bool = True,
-                   names=("sheet-pile-loose", "sheet-pile-dense"), dx: float | None = None) -> str:
+                   names=("sheet-pile-loose", "sheet-pile-dense"), dx: float | None = None,
+                   graph: bool | None = None) -> str:
     """Run the loose and the dense scene at the same head, write HDF5 (out_dir/NAME/),
     figures and a markdown table (out_dir/piping.md); return the table. ``dx`` overrides
-    the scenes' particle spacing [m]."""
+    the scenes' particle spacing [m]; ``graph``: as for ``Simulation``."""
     import os  # noqa: PLC0415
 
     from . import plots  # noqa: PLC0415
@@ -298,12 +299,12 @@ def compare_piping(out_dir: str, device=None, t_end: float | None = None, progre
                 field = reference_field(geom, reference_step(sc))
             except ImportError:  # scipy missing: no reference column, no head contours
                 field = False
-        sim = Simulation(sc, device)
+        sim = Simulation(sc, device, graph=graph)
         summary = sim.run(out_dir=os.path.join(out_dir, name), progress=progress)
         fr = sim.frame()
         hu, hd = free_water_heads(fr, sc.reservoir, sc.solver.dx, sc.water.density, y_min=geom.T)
         heave = prism_heave(fr, geom, sc.solver.dx)
-        dmax = float(np.abs(fr.layers["soil"]["displacement"]).max())
+        dmax = float(np.linalg.norm(fr.layers["soil"]["displacement"], axis=1).max())  # largest |u|
         ref = reference_critical_head(sc, field) if field else math.nan
         weight_head = (sc.soil.specific_gravity - 1.0) / (1.0 + sc.soil.void_ratio) * geom.D  # gamma' D/gamma_w [m]
         fs = weight_head / prism_base_head(fr, geom, sc.solver.dx, sc.water.density, hd)  # prism method, SPH heads
