@@ -54,6 +54,9 @@ case ${1:-sweep} in
       s ramp6_5mm_$sc ramp sheet-pile-$sc --dx 0.005 --ramp-time 6 --frames 120 $hr
       s ramp4_2p5mm_$sc ramp sheet-pile-$sc --dx 0.0025 --ramp-time 4 --frames 80 $hr
     done
+    for u in 0.005 0.0025; do  # upward seepage (VALIDATION case 9), e = 0.9 then 0.6
+      timeout "$left" python3 benchmarks/upward_seepage.py --device cuda:0 --dx $u --ramp 4 > "$OUT/sweep/upward_$u.txt" 2>&1 &
+    done
     wait
     for f in "$OUT"/sweep/*.txt; do echo "$(basename "$f"): $(tail -n 1 "$f")"; done
     cp "$OUT/probe.txt" "$OUT/sweep/"
