@@ -353,3 +353,123 @@ def test_resume_errors(tmp_path, capsys):
                                                                          "checkpoint_every = -1.0")
     with pytest.raises(ConfigError, match=r"output.checkpoint_every = -1.0 \[s\]: must be >= 0.0"):
         warpsph.load_scene(text, is_text=True)
+
+
+def test_resume_without_its_frames_is_a_config_error(tmp_path, capsys):
+    """`warpsph run --resume DIR` where the run's HDF5 output holds fewer frames than the
+    checkpoint counts (3: the initial one and frames 1, 2), cannot be read, or is missing: exit
+    code 2 with a message naming the file, what is wrong and what to do, no traceback; the
+    files stay as they were."""
+    out = str(tmp_path)
+    Simulation(_scene("hydrostatic", 0.01, 4), "cpu").run(out_dir=out, progress=False, stop_after_frame=2)
+    h5, ck = os.path.join(out, "hydrostatic.h5"), ckp.checkpoint_path(out, "hydrostatic")
+    assert ckp.read_checkpoint(ck).point.frame_count == 3
+    with h5py.File(h5, "a") as f:  # cut to 2 frames (the frame index: what counts a frame)
+        for key in ("frames/step", "frames/time"):
+            f[key].resize(2, axis=0)
+    assert main(["run", "--resume", out, "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert f"{h5!r} holds 2 frame(s), fewer than the 3 the checkpoint {ck!r} counts" in err
+    assert "start the run afresh" in err and "Traceback" not in err
+    assert len(load_h5(h5)) == 2
+    with open(h5, "wb") as fh:  # damaged beyond reading
+        fh.write(b"not HDF5 " * 100)
+    assert main(["run", "--resume", out, "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert f"{h5}: cannot read the frames of this HDF5 output" in err and "Traceback" not in err
+    os.remove(h5)
+    assert main(["run", "--resume", out, "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert f"the HDF5 output {h5!r} is missing" in err and ck in err and "Traceback" not in err
+    assert not os.path.exists(h5) and os.path.isfile(ck)
+
+
+@pytest.fixture
+def sigint_original():
+    """A SIGINT handler of the caller's (recording, so a stray SIGINT does not end pytest)."""
+    calls = []
+
+    def original(signum, frame):
+        calls.append(signum)
+
+    previous = signal.signal(signal.SIGINT, original)
+    try:
+        yield original, calls
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def test_sigint_handler_put_back_however_run_ends(tmp_path, sigint_original):
+    """run() with HDF5 output installs its own SIGINT handler; after it returns, raises an error
+    or stops on Ctrl-C (sent here at frame 1 of 2), the caller's handler is back."""
+    original, calls = sigint_original
+
+    def scene():
+        return _scene("hydrostatic", 0.005, 2, every=600.0)
+
+    Simulation(scene(), "cpu").run(out_dir=str(tmp_path / "end"), progress=False)
+    assert signal.getsignal(signal.SIGINT) is original
+
+    sim = Simulation(scene(), "cpu")
+    check = sim.check_frame
+
+    def fail_at_frame_1(frame):
+        check(frame)
+        if frame.time > 0.0:
+            raise RuntimeError("disk gone")
+
+    sim.check_frame = fail_at_frame_1
+    with pytest.raises(RuntimeError, match="disk gone"):
+        sim.run(out_dir=str(tmp_path / "error"), progress=False)
+    assert signal.getsignal(signal.SIGINT) is original
+
+    sim = Simulation(scene(), "cpu")
+
+    def ctrl_c_at_frame_1(frame):
+        check(frame)
+        if 0.0 < frame.time < 0.005:
+            assert signal.getsignal(signal.SIGINT) is not original  # the run's own
+            signal.raise_signal(signal.SIGINT)
+
+    sim.check_frame = ctrl_c_at_frame_1
+    with pytest.raises(ckp.RunInterrupted, match="after frame 1 of 2"):
+        sim.run(out_dir=str(tmp_path / "stopped"), progress=False)
+    assert signal.getsignal(signal.SIGINT) is original and calls == []  # the run's handler took it
+
+
+@pytest.mark.parametrize("where", ["last batch", "last frame"])
+def test_ctrl_c_with_the_last_frame_completes(tmp_path, sigint_original, where):
+    """Ctrl-C in the batch of steps that reaches t_end, or while the last frame is checked and
+    written: the run still writes every frame and its final checkpoint, so it reports completion
+    (a summary of all 2 frames, exit code 0 from the CLI), not an interruption."""
+    original, _ = sigint_original
+    t_end, frames = 0.005, 2
+    sim = Simulation(_scene("hydrostatic", t_end, frames, every=600.0), "cpu")
+    if where == "last batch":
+        check = sim.solver.check
+
+        def hook(state):
+            check(state)
+            if state.time_host() >= t_end * (1 - 1e-9):
+                signal.raise_signal(signal.SIGINT)
+
+        sim.solver.check = hook
+    else:
+        check_frame = sim.check_frame
+
+        def hook(frame):
+            check_frame(frame)
+            if frame.time >= t_end * (1 - 1e-9):
+                signal.raise_signal(signal.SIGINT)
+
+        sim.check_frame = hook
+    out = str(tmp_path)
+    try:
+        summary = sim.run(out_dir=out, progress=False)
+    except ckp.RunInterrupted as exc:  # a KeyboardInterrupt: uncaught, it would end the test session
+        pytest.fail(f"a completed run reported as interrupted: {exc}")
+    assert summary.frames == frames and not summary.stopped
+    assert len(load_h5(os.path.join(out, "hydrostatic.h5"))) == frames + 1
+    ck = ckp.read_checkpoint(ckp.checkpoint_path(out, "hydrostatic"))
+    assert ck.point.frame_count == frames + 1 and ck.time == pytest.approx(t_end, abs=1e-9)  # t_end to 1e-6 dt
+    assert signal.getsignal(signal.SIGINT) is original

@@ -17,6 +17,7 @@ import warp as wp
 
 from warpsph import builtin_names, builtin_scene, load_scene
 from warpsph.cli import main
+from warpsph.scenes import builtin_text
 from warpsph.io import load_h5
 
 RHO0, G, DEPTH = 1000.0, 9.81, 0.5  # the hydrostatic scene: water of depth H = 0.5 m
@@ -119,6 +120,28 @@ def test_run_no_h5(capsys, tmp_path):
                  "--no-h5"]) == 0
     assert "steps" in capsys.readouterr().out
     assert not (tmp_path / "hydrostatic.h5").exists()
+
+
+@pytest.mark.parametrize("every", ["10", "0"])
+def test_run_checkpoint_every_needs_h5(capsys, tmp_path, every):
+    """`--checkpoint-every` asks for checkpoints, which come with HDF5 output only: with `--no-h5`
+    (or a scene with output.h5 = false) it is an error (exit 2) before anything runs, not ignored;
+    0 (after every batch) too. The scene's own checkpoint_every (default 600 s) stays silent."""
+    out = tmp_path / "out"
+    assert main(["run", "hydrostatic", "--out", str(out), "--t-end", "0.005", "--frames", "1", "--quiet",
+                 "--no-h5", "--checkpoint-every", every]) == 2
+    err = capsys.readouterr().err
+    assert "checkpoints need HDF5 output (--h5)" in err and "--no-h5" in err and "Traceback" not in err
+    assert not out.exists()
+    text = builtin_text("hydrostatic")
+    assert "\n[output]\n" in text
+    scene = tmp_path / "no_h5.toml"
+    scene.write_text(text.replace("\n[output]\n", "\n[output]\nh5 = false\n", 1))
+    assert main(["run", str(scene), "--out", str(out), "--t-end", "0.005", "--frames", "1", "--quiet",
+                 "--checkpoint-every", every]) == 2
+    assert "the scene's output.h5 = false" in capsys.readouterr().err
+    assert main(["run", str(scene), "--out", str(out), "--t-end", "0.005", "--frames", "1", "--quiet"]) == 0
+    assert "steps" in capsys.readouterr().out and not list(out.glob("*.h5"))
 
 
 @pytest.mark.skipif(wp.is_cuda_available(), reason="cuda:7 may exist on a CUDA machine")

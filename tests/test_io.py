@@ -18,6 +18,7 @@ import pytest
 
 from warpsph.io import (Frame, LayerInfo, OutputInfo, RecorderHDF5, RecorderUSD, load_h5,
                         write_xdmf)
+from warpsph.params import ConfigError
 
 REPO = Path(__file__).resolve().parents[1]
 TESTS = Path(__file__).resolve().parent
@@ -201,6 +202,60 @@ def test_hdf5_killed_writer_keeps_frames(tmp_path):
     for k in range(3):
         assert_frames_equal(run.frame(k), make_frame(info, k))
     assert ET.parse(write_xdmf(path)).getroot().find("Domain/Grid").__len__() == 3
+
+
+def _written(tmp_path, frames=2):
+    info = make_info()
+    path = tmp_path / "run.h5"
+    with RecorderHDF5(path, info) as recorder:
+        for k in range(frames):
+            recorder.write(make_frame(info, k))
+    return info, path
+
+
+def _assert_refused_untouched(path, info, needle):
+    """Continuing ``path`` stops with a ConfigError naming it, and the file is the same file
+    (inode) with the same bytes as before."""
+    before, inode = path.read_bytes(), path.stat().st_ino
+    with pytest.raises(ConfigError, match=needle) as err:
+        RecorderHDF5(path, info, keep_frames=1)
+    assert str(path) in str(err.value) and "left as it is" in str(err.value)
+    assert path.stat().st_ino == inode and path.read_bytes() == before
+
+
+def test_hdf5_continue_damaged_file_is_left_untouched(tmp_path):
+    """An output file that HDF5 cannot open for appending because it is damaged (garbage,
+    cut short) or missing is never rebuilt or created in its place: ConfigError naming it."""
+    info, path = _written(tmp_path)
+    whole = path.read_bytes()
+    path.write_bytes(whole[: len(whole) // 2])  # cut short
+    _assert_refused_untouched(path, info, "damaged, unreadable or not an HDF5 file")
+    path.write_bytes(b"not an HDF5 file " * 64)
+    _assert_refused_untouched(path, info, "damaged, unreadable or not an HDF5 file")
+    path.unlink()
+    with pytest.raises(ConfigError, match="the file is missing") as err:
+        RecorderHDF5(path, info, keep_frames=1)
+    assert str(path) in str(err.value) and not path.exists()
+
+
+@pytest.mark.skipif(os.name != "posix" or os.environ.get("HDF5_USE_FILE_LOCKING", "").upper() == "FALSE",
+                    reason="needs flock and HDF5's file locking")
+def test_hdf5_continue_locked_file_is_left_untouched(tmp_path):
+    """A file another program holds open for reading (a shared lock, as HDF5 takes it, e.g.
+    ParaView): HDF5 refuses the exclusive lock for appending; the file must not be copied and
+    replaced under that reader, but refused with a ConfigError naming it."""
+    import fcntl
+
+    info, path = _written(tmp_path)
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH)
+        _assert_refused_untouched(path, info, "another program holds it open")
+    finally:
+        os.close(fd)
+    with RecorderHDF5(path, info, keep_frames=1) as recorder:  # unlocked, it continues
+        recorder.write(make_frame(info, 5))
+    assert len(load_h5(path)) == 2
 
 
 # ---------------------------------------------------------------- XDMF

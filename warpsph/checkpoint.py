@@ -344,26 +344,35 @@ class RunInterrupted(KeyboardInterrupt):
 class StopOnSignal:
     """While active (a context manager), the first SIGINT only asks the run to stop
     (``requested``): it stops at the next boundary between batches of steps, after
-    a checkpoint; a second SIGINT stops at once (KeyboardInterrupt). Outside the main
-    thread signals cannot be caught and nothing changes."""
+    a checkpoint; a second SIGINT stops at once (KeyboardInterrupt). On leaving, however
+    the block ends, and on that second SIGINT, the handler from before is put back. Outside
+    the main thread signals cannot be caught, and a handler set outside Python (getsignal
+    gives None) could not be put back: then nothing changes."""
 
     def __init__(self):
         self.requested = False
-        self._old = None
+        self._old = None  # the handler to put back; None: none of ours is installed
 
     def _handle(self, signum, frame):
         if self.requested:
+            self._restore()  # first, so that a KeyboardInterrupt raised anywhere leaves it back
             raise KeyboardInterrupt
         self.requested = True
         print("\nwarpsph: stopping after this batch of steps, with a checkpoint (Ctrl-C again: at once)",
               file=sys.stderr, flush=True)
 
+    def _restore(self):
+        old, self._old = self._old, None
+        if old is not None:
+            signal.signal(signal.SIGINT, old)
+
     def __enter__(self):
         if threading.current_thread() is threading.main_thread():
-            self._old = signal.signal(signal.SIGINT, self._handle)
+            old = signal.getsignal(signal.SIGINT)
+            if old is not None:
+                self._old = old
+                signal.signal(signal.SIGINT, self._handle)
         return self
 
     def __exit__(self, *exc):
-        if self._old is not None:
-            signal.signal(signal.SIGINT, self._old)
-            self._old = None
+        self._restore()

@@ -56,7 +56,12 @@ def _cmd_run(args) -> int:
     if args.h5 is not None:
         scene.output.h5 = args.h5
     if args.checkpoint_every is not None:
-        scene.output.checkpoint_every = _checkpoint_every(args.checkpoint_every)
+        every = _checkpoint_every(args.checkpoint_every)
+        if not scene.output.h5:  # asked for explicitly, so not ignored (the scene's own value is, silently)
+            why = "--no-h5" if args.h5 is False else "the scene's output.h5 = false"
+            raise ConfigError(f"--checkpoint-every = {every:g}: checkpoints need HDF5 output (--h5), which {why} "
+                              "turns off; drop --checkpoint-every or write HDF5")
+        scene.output.checkpoint_every = every
     import warp as wp
 
     wp.config.log_level = wp.LOG_INFO if args.verbose else wp.LOG_WARNING
@@ -185,7 +190,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "(<scene>.ckpt.h5), appending to its HDF5 output; or from a checkpoint file, e.g. the "
                    "<scene>.last_good.ckpt.h5 an instability left")
     s.add_argument("--checkpoint-every", type=float, default=None, metavar="SECONDS",
-                   help="wall-clock seconds between checkpoints (overrides output.checkpoint_every, default 600)")
+                   help="wall-clock seconds between checkpoints (overrides output.checkpoint_every, default 600; "
+                   "0: after every batch of steps); checkpoints need HDF5 output")
     s.add_argument("--device", default=None, help="cpu (default; with --resume: the checkpoint's), cuda or cuda:N")
     s.add_argument("--t-end", type=float, default=None, help="end time [s] (overrides solver.t_end)")
     s.add_argument("--frames", type=int, default=None, help="output frames after the first (overrides output.frames)")

@@ -15,6 +15,7 @@ import numpy as np
 
 from . import checkpoint as ckp
 from .io.frame import Frame
+from .io.hdf5 import held_frames
 from .params import ConfigError
 
 
@@ -40,6 +41,25 @@ def check_out_dir(path: str, need_bytes: float = 0.0) -> None:
     if need_bytes > free:
         raise ConfigError(f"out_dir = {path!r}: {free / 1e6:.1f} MB free on its disk, the run's output needs about "
                           f"{need_bytes / 1e6:.1f} MB (frames and checkpoints); free some space or write elsewhere")
+
+
+def check_resume_output(out_dir: str, name: str, checkpoint: str, frame_count: int) -> None:
+    """Before a run is resumed: its HDF5 output ``<out_dir>/<name>.h5`` must exist and hold at
+    least the ``frame_count`` frames the checkpoint counts (the ones the resumed run keeps);
+    otherwise ConfigError naming the file, what is wrong and what to do."""
+    path = os.path.join(out_dir, name + ".h5")
+    todo = (f"put the run's own {name}.h5 back beside the checkpoint, or start the run afresh (without "
+            "--resume; that overwrites the folder's output)")
+    if not os.path.isfile(path):
+        raise ConfigError(f"resume: the HDF5 output {path!r} is missing; the checkpoint {checkpoint!r} continues "
+                          f"its first {frame_count} frame(s): {todo}")
+    try:
+        held = held_frames(path)
+    except ConfigError as exc:
+        raise ConfigError(f"resume: {exc}: {todo}") from None
+    if held < frame_count:
+        raise ConfigError(f"resume: the HDF5 output {path!r} holds {held} frame(s), fewer than the {frame_count} "
+                          f"the checkpoint {checkpoint!r} counts (the file was cut short or replaced since): {todo}")
 
 
 def output_bytes(sim, sample: Frame, frames: int, usd: bool, h5: bool, k_next: int) -> float:

@@ -162,11 +162,15 @@ class Simulation:
         The scene, the frame count and t_end come from the checkpoint; ``device`` defaults to
         the checkpoint's. On the CPU the continued run equals an uninterrupted one bit for bit.
         """
+        from .run_output import check_resume_output  # noqa: PLC0415
+
         ck = ckp.read_checkpoint(ckp.find_checkpoint(out_dir, name))
         scene = load_scene(ck.scene_toml, is_text=True)
+        ck.point.out_dir = (os.path.dirname(ck.path) or ".") if os.path.isfile(out_dir) else out_dir
+        if ck.point.h5:  # the frames it continues must be there (before the model is built)
+            check_resume_output(ck.point.out_dir, scene.scene.name, ck.path, ck.point.frame_count)
         sim = cls(scene, device=ck.device if device is None else device, graph=graph)
         ckp.restore(sim, ck)
-        ck.point.out_dir = (os.path.dirname(ck.path) or ".") if os.path.isfile(out_dir) else out_dir
         sim._resume = ck.point
         return sim
 
@@ -415,7 +419,9 @@ class Simulation:
 
         With HDF5 output, checkpoints (``<out_dir>/<scene>.ckpt.h5``) are written between batches of
         steps every ``output.checkpoint_every`` wall seconds and at the end. Ctrl-C (SIGINT) stops the
-        run at the next batch with a checkpoint (raises ``warpsph.checkpoint.RunInterrupted``);
+        run at the next batch with a checkpoint (raises ``warpsph.checkpoint.RunInterrupted``), or
+        after the frame when that batch reached the frame's time; one that comes with the last frame
+        lets the run complete. The SIGINT handler from before run() is back when it returns or raises;
         ``stop_after_frame=k`` stops it, with a checkpoint, once frame k is written (a run in pieces;
         ``summary.stopped``; :meth:`resume` continues it).
         After :meth:`resume` the run continues from its checkpoint: the arguments default to the
@@ -473,12 +479,18 @@ class Simulation:
                                      f"after frame {written} of {frames}; checkpoint {ck.path}; continue with "
                                      f"`warpsph run --resume {out_dir}`")
 
+        t_frame = t_end * k_next / frames  # the time of the frame being stepped to
+
         def after_batch(t):
             if bar is not None:
                 _bar_to(bar, t)
-            if ck is not None and (stop.requested or ck.due()):
-                if stop.requested:
+            if ck is None:
+                return
+            if stop.requested:
+                if t_frame - t > 1e-6 * self.state.dt_host():  # as _advance: the frame's time not reached
                     interrupt()
+                return  # reached: its frame is written first, then the run stops there (or ends)
+            if ck.due():
                 ck.write()
 
         try:
@@ -490,7 +502,8 @@ class Simulation:
                 for k in range(k_next, frames + 1):
                     if max_steps and self.state.step >= max_steps:
                         break
-                    self.advance_to(t_end * k / frames, on_batch=after_batch)
+                    t_frame = t_end * k / frames
+                    self.advance_to(t_frame, on_batch=after_batch)
                     fr = self.frame()
                     self.check_frame(fr)
                     for r in recorders:
@@ -498,7 +511,7 @@ class Simulation:
                     written = k
                     if ck is not None:
                         ck.point.frame_count = k + 1
-                        if stop.requested:
+                        if stop.requested and k < frames:  # after the last frame the run is complete
                             interrupt()
                     if stop_after_frame is not None and k >= stop_after_frame and k < frames:
                         stopped = True

@@ -27,13 +27,17 @@ readable (:func:`load_h5` falls back to a SWMR open for such a file).
 ``RecorderHDF5(path, info, keep_frames=k)`` continues such a file (killed or
 closed) after its first k frames: later rows are dropped, and a file whose
 writer was killed (it still carries the SWMR writer's flag, so HDF5 will not
-open it for writing) is first copied into a clean file that replaces it. The file
+open it for writing) is first copied into a clean file that replaces it; a file that
+cannot be opened for any other reason (locked by another program, damaged, not HDF5)
+stops it with :class:`~warpsph.params.ConfigError` naming the file, which is left as it
+is (a missing one too: only a new run creates the file). The file
 is opened with ``libver=("v110", "v114")``, not ``"latest"``, which HDF5 2.0
 would write in a format that HDF5-1.14-era tools (ParaView) may not read.
 """
 
 from __future__ import annotations
 
+import errno
 import os
 import re
 import xml.etree.ElementTree as ET
@@ -43,6 +47,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from ..params import ConfigError
 from .frame import Frame, LayerInfo, OutputInfo
 
 LIBVER = ("v110", "v114")
@@ -107,6 +112,34 @@ def fsync_path(path) -> None:
         os.close(fd)
 
 
+HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+"""The first 8 bytes of an HDF5 file (its superblock at offset 0, no user block)."""
+
+
+def _left_open_by_writer(path) -> bool:
+    """Whether ``path`` is a whole HDF5 file whose superblock still carries a writer's flags (a
+    writer that did not close it).
+
+    Superblocks of version 2 and 3 (written with ``LIBVER``) hold the file consistency flags in
+    byte 11 (bit 0: open for writing, bit 2: open for SWMR writing), then the base, superblock
+    extension and end of file addresses. HDF5 sets the flags on opening for writing and clears them on closing, so a
+    file that has them was left by a killed writer (or belongs to a SWMR writer that is still
+    running: the two look the same). A file shorter than its end of file address is damaged, not
+    left open: a SWMR read of one can retry its metadata for minutes.
+    """
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(48)
+            size = os.fstat(fh.fileno()).st_size
+    except OSError:
+        return False
+    if len(head) < 12 or head[:8] != HDF5_SIGNATURE or head[8] < 2 or not head[11] & 0b101:
+        return False
+    width = head[9]  # size of offsets [bytes]
+    eof = head[12 + 2 * width: 12 + 3 * width]
+    return len(eof) == width and size >= int.from_bytes(eof, "little")
+
+
 def _open_read(path) -> h5py.File:
     """Open ``path`` read-only, also when a writer is running or was killed.
 
@@ -116,7 +149,19 @@ def _open_read(path) -> h5py.File:
     try:
         return h5py.File(path, "r")
     except OSError:
+        if not _left_open_by_writer(path):  # damaged, locked, not HDF5: a SWMR read would not help
+            raise
         return h5py.File(path, "r", swmr=True)
+
+
+def held_frames(path) -> int:
+    """Number of frames in an output file of :class:`RecorderHDF5` (its ``/frames/time`` index),
+    also while a writer holds it or after one was killed; ConfigError naming it if unreadable."""
+    try:
+        with _open_read(path) as file:
+            return len(file["frames/time"])
+    except (OSError, KeyError) as exc:
+        raise ConfigError(f"{path}: cannot read the frames of this HDF5 output ({exc})") from None
 
 
 class RecorderHDF5:
@@ -162,16 +207,11 @@ class RecorderHDF5:
     def _continue(self, keep: int) -> None:
         """Reopen an existing file, keep its first ``keep`` frames, and learn its fields."""
         if not self.path.is_file():
-            raise FileNotFoundError(f"{self.path}: no HDF5 output to continue")
-        try:
-            file = h5py.File(self.path, "a", libver=LIBVER)
-        except OSError:  # a killed SWMR writer left its flag: copy into a clean file first
-            _rebuild(self.path)
-            file = h5py.File(self.path, "a", libver=LIBVER)
-        with file:
+            raise ConfigError(f"{self.path}: no HDF5 output to continue (the file is missing)")
+        with _open_append(self.path) as file:
             held = len(file["frames/time"])
             if held < keep:
-                raise ValueError(f"{self.path} holds {held} frames, fewer than the {keep} to keep")
+                raise ConfigError(f"{self.path} holds {held} frames, fewer than the {keep} to keep")
             for key in ("frames/step", "frames/time"):
                 file[key].resize(keep, axis=0)
             links = {_python_value(g.attrs["name"]): g.name.split("/")[-1] for g in file["model"].values()}
@@ -359,6 +399,35 @@ class RecorderHDF5:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _open_append(path: Path) -> h5py.File:
+    """Open an existing output file for appending, without ever putting anything in its place
+    but a copy of itself.
+
+    A file whose writer was killed keeps the writer's flags and HDF5 will not open it for
+    writing: it is copied into a clean file that replaces it (:func:`_rebuild`). Any other
+    failure (locked by another program, damaged, unreadable, not HDF5) raises ConfigError
+    naming the file and leaves it as it is.
+    """
+    try:
+        return h5py.File(path, "a", libver=LIBVER)
+    except OSError as exc:
+        reason = exc
+        if exc.errno in (errno.EAGAIN, errno.EACCES, errno.EWOULDBLOCK) and "lock" in str(exc):
+            why = "another program holds it open (HDF5's file lock); close that program and try again"
+        elif _left_open_by_writer(path):
+            try:
+                _rebuild(path)  # replaces the file only once the copy is complete
+            except (OSError, KeyError, RuntimeError) as again:  # h5py's errors for an unreadable object
+                reason = again
+                why = "its writer did not close it and it cannot be read for a clean copy either"
+            else:
+                return h5py.File(path, "a", libver=LIBVER)
+        else:
+            why = "it is damaged, unreadable or not an HDF5 file"
+    raise ConfigError(f"{path}: cannot open the HDF5 output to continue it: {why} ({reason}); the file is "
+                      "left as it is")
 
 
 def _rebuild(path: Path) -> None:
