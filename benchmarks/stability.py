@@ -54,15 +54,20 @@ def _ledger_residual(sim) -> float:
 
 
 def _drive(sim, t_end, frames, each):
-    """Advance to t_end through ``frames`` frames calling each(frame); returns (status, wall_s)."""
+    """Advance to t_end through ``frames`` frames calling each(frame); returns (status, wall_s).
+    Stops after the frame at which the scene's max_steps is reached (later frames would repeat
+    the same state and skew per-half statistics)."""
     t0 = time.perf_counter()
     status = "ok"
+    max_steps = sim.scene.solver.max_steps
     try:
         for k in range(1, frames + 1):
             sim.advance_to(t_end * k / frames)
             fr = sim.frame()
             sim.check_frame(fr)
             each(fr)
+            if max_steps and sim.state.step >= max_steps:
+                break
     except InstabilityError as exc:
         status = f"InstabilityError: {exc}"
     wp.synchronize_device(sim.device)

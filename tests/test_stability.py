@@ -202,16 +202,21 @@ def _block_bound(mat):
 
 
 def _run_block(sc, t_end):
+    """Per frame: largest |u| [m], smallest spacing / dx, largest plastic strain, E - E_0 [J/m],
+    kinetic energy [J/m], PE - PE_0 [J/m] and the elastic strain energy U [J/m]."""
     sim = Simulation(sc, "cpu")
     m = sim.model.layers["soil"].particle_mass
-    e0 = _block_energy(sim.frame().layers["soil"], sc.soil, m)
+    f0 = sim.frame().layers["soil"]
+    e0, pe0 = _block_energy(f0, sc.soil, m), m * G * float(np.sum(f0["position"][:, 1]))
     out = []
     for fr in _run(sim, t_end, 6):
         _assert_finite(fr)
         f = fr.layers["soil"]
         _assert_in_box(f["position"], (0.0, 0.0), (0.5, math.inf), "soil")
         out.append((np.linalg.norm(f["displacement"], axis=1).max(), A.min_spacing(f["position"]) / DX_BLOCK,
-                    f["plastic_strain"].max(), _block_energy(f, sc.soil, m) - e0))
+                    f["plastic_strain"].max(), _block_energy(f, sc.soil, m) - e0,
+                    A.kinetic_energy(f["velocity"], m), m * G * float(np.sum(f["position"][:, 1])) - pe0,
+                    A.elastic_strain_energy(f["stress"], m / f["density"], sc.soil)))
     return sim, np.array(out)
 
 
@@ -227,7 +232,11 @@ def test_cohesive_block_with_overhang_stands():
     0.9 dx (elastic strains here are below 1 %; clumping pairs particles at < 0.5 dx).
     Energy: E = KE + PE + strain energy starts at PE (at rest, stress-free) and every other
     term (damping, artificial viscosity) dissipates: E - E_0 <= 1e-3 M g u_b, a thousandth of
-    the weight's work over the displacement bound u_b (for the Verlet energy error).
+    the weight's work over the displacement bound u_b (for the Verlet energy error). At rest
+    (damped, KE < 1e-3 |dPE|) Clapeyron's theorem for a linear elastic body under its weight
+    holds: U = |dPE|/2 (the other half dissipated); within dx/L = 0.05 (L = 0.2 m, the block's
+    width: the first-order truncation of the SPH stress at its free faces; measured 0.527 at
+    0.3 s, 0.504 at 0.1 s).
     The scene runs with artificial stress (epsilon = 0.3) and stress diffusion off (zeta = 0;
     see the xfail below). 2,400 steps to 0.3 s; measured 4 s: displacement 1.15 mm, spacing
     >= 0.955 dx, E - E_0 = -0.15 J/m, half the 0.31 J/m drop of PE (the suddenly applied
@@ -236,8 +245,9 @@ def test_cohesive_block_with_overhang_stands():
     with artificial stress, 0.65 dx (the overhang's particles pair up) without."""
     sc = _cohesive_block()
     sim, out = _run_block(sc, 0.3)
-    disp, spacing, plastic, gain = out.T
+    disp, spacing, plastic, gain, ke, dpe, u = out.T
     assert disp.max() < _block_bound(sc.soil), disp
+    assert ke[-1] < 1e-3 * abs(dpe[-1]) and abs(u[-1] / abs(dpe[-1]) - 0.5) < DX_BLOCK / 0.2, (ke, dpe, u)
     assert spacing.min() > 0.9, spacing
     assert plastic.max() == 0.0, plastic
     lm = sim.model.layers["soil"]
@@ -248,10 +258,13 @@ def test_cohesive_block_with_overhang_stands():
 def test_cohesionless_block_fails_the_bound():
     """Control for the test above: the same block with c = 0 cannot stand (a vertical face of
     cohesionless soil slides down to its angle of repose), and the displacement bound catches
-    it within 0.1 s (measured 10.9 mm against the 2.65 mm bound, with plastic strain 0.15)."""
+    it within 0.1 s (measured 10.9 mm against the 2.65 mm bound, with plastic strain 0.15), and
+    it is not at elastic rest (Clapeyron's U = |dPE|/2 does not hold)."""
     sc = _cohesive_block(cohesion=0.0)
     _, out = _run_block(sc, 0.1)
     assert out[-1, 0] > 2.0 * _block_bound(sc.soil) and out[-1, 2] > 0.01, out
+    ke, dpe, u = out[-1, 4:]
+    assert ke > 1e-3 * abs(dpe) or abs(u / abs(dpe) - 0.5) > DX_BLOCK / 0.2, (ke, dpe, u)
 
 
 @pytest.mark.xfail(strict=True, reason="stress diffusion (zeta = 0.1, the default) makes a free-standing block "
