@@ -46,12 +46,14 @@ case ${1:-sweep} in
     if timeout 200 python3 benchmarks/probe_graph.py 0.00125 > "$OUT/probe.txt" 2>&1; then G="--graph"; fi
     cat "$OUT/probe.txt"
     left=$(( END - $(date +%s) - 15 ))
-    s() { local name=$1; shift; timeout "$left" python3 benchmarks/piping_sweep.py "$@" $G --json "$OUT/sweep/$name.json" > "$OUT/sweep/$name.txt" 2>&1 & }
+    K=${PERM:+--permeability $PERM}  # PERM=0.01: the soil's k [m/s] for every run (default: the scenes')
+    s() { local name=$1; shift; timeout "$left" python3 benchmarks/piping_sweep.py "$@" $G $K --json "$OUT/sweep/$name.json" > "$OUT/sweep/$name.txt" 2>&1 & }
     for sc in loose dense; do
       if [ $sc = loose ]; then hr="--h-start 0.12 --h-end 0.28"; else hr="--h-start 0.14 --h-end 0.30"; fi
       s hold_1p25mm_$sc hold sheet-pile-$sc --dx 0.00125 --t-end 2 --frames 40
       s hold_2p5mm_$sc hold sheet-pile-$sc --dx 0.0025 --t-end 3 --frames 60
       s ramp6_5mm_$sc ramp sheet-pile-$sc --dx 0.005 --ramp-time 6 --frames 120 $hr
+      s ramp2_5mm_$sc ramp sheet-pile-$sc --dx 0.005 --ramp-time 2 --frames 80 $hr
       s ramp4_2p5mm_$sc ramp sheet-pile-$sc --dx 0.0025 --ramp-time 4 --frames 80 $hr
     done
     for u in 0.005 0.0025; do  # upward seepage (VALIDATION case 9), e = 0.9 then 0.6
