@@ -52,9 +52,8 @@ case ${1:-sweep} in
       if [ $sc = loose ]; then hr="--h-start 0.12 --h-end 0.28"; else hr="--h-start 0.14 --h-end 0.30"; fi
       s hold_1p25mm_$sc hold sheet-pile-$sc --dx 0.00125 --t-end 2 --frames 40
       s hold_2p5mm_$sc hold sheet-pile-$sc --dx 0.0025 --t-end 3 --frames 60
-      s ramp6_5mm_$sc ramp sheet-pile-$sc --dx 0.005 --ramp-time 6 --frames 120 $hr
-      s ramp2_5mm_$sc ramp sheet-pile-$sc --dx 0.005 --ramp-time 2 --frames 80 $hr
-      s ramp4_2p5mm_$sc ramp sheet-pile-$sc --dx 0.0025 --ramp-time 4 --frames 80 $hr
+      s ramp8_5mm_$sc ramp sheet-pile-$sc --dx 0.005 --ramp-time 8 --frames 160 --stop 0.002 $hr
+      s ramp8_2p5mm_$sc ramp sheet-pile-$sc --dx 0.0025 --ramp-time 8 --frames 160 --stop 0.002 $hr
     done
     for u in 0.005 0.0025; do  # upward seepage (VALIDATION case 9), e = 0.9 then 0.6
       timeout "$left" python3 benchmarks/upward_seepage.py --device cuda:0 --dx $u --ramp 4 > "$OUT/sweep/upward_$u.txt" 2>&1 &
