@@ -62,6 +62,7 @@ def test_critical_head_command_reports_no_onset_on_a_short_ramp(capsys):
     assert cli.main(["critical-head", "sheet-pile-loose", "--ramp-time", "0.002", "--frames", "2", "--quiet"]) == 0
     out = capsys.readouterr().out
     assert "no onset" in out and "Terzaghi" in out
+    assert "below 0.5 mm" in out  # the default onset heave D/150 with D = 0.075 m
     assert cli.main(["critical-head", "submerged-soil", "--quiet"]) == 2  # not a sheet-pile scene
 
 
@@ -114,3 +115,18 @@ def test_prism_base_measures_at_rest():
     gamma_d = (2.65 - 1.0) / (1.0 + 0.6) * 1000.0 * 9.81 * 0.075
     assert prism_base_stress(fr, g, sc.solver.dx) == pytest.approx(gamma_d, rel=1e-5)
     assert abs(prism_base_head(fr, g, sc.solver.dx, 1000.0, sc.reservoir.level)) < 1e-3
+
+
+def test_fitted_head_reads_the_ramp_through_the_scatter():
+    """critical_head reads H off a least-squares line through the measured heads: on a ramp
+    H = 0.14 + 0.04 t sampled at 40 frames with the reservoirs' measured scatter (s.d.
+    0.0037 m, benchmarks/RESULTS.md), the fitted H at the last frame is within three standard
+    errors of the line at its end point (sigma sqrt(1/n + 3(n-1)/(n(n+1))) ~ 2 sigma/sqrt(n):
+    3.5 mm for three), where a single frame's reading may be off by 3 sigma = 11 mm."""
+    from warpsph.piping import fitted_head
+
+    rng = np.random.default_rng(7)
+    t = np.linspace(0.1, 4.0, 40)
+    h = 0.14 + 0.04 * t + rng.normal(0.0, 0.0037, t.size)
+    assert abs(fitted_head(t, h, 4.0) - 0.30) < 3 * 2 * 0.0037 / np.sqrt(t.size)
+    assert fitted_head([0.1, 0.2], [0.15, float("nan")], 0.2) == 0.15  # too few points: the last finite one

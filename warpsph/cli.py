@@ -116,6 +116,8 @@ def _cmd_critical_head(args) -> int:
         if args.frames < 1:
             raise ConfigError(f"--frames = {args.frames}: must be >= 1")
         scene.output.frames = args.frames
+    elif args.ramp_time > 0:
+        scene.output.frames = max(scene.output.frames, math.ceil(20 * args.ramp_time))
     from .piping import critical_head, max_ramp_head, ramp_scene, reference_or_nan
 
     ref = reference_or_nan(scene)
@@ -213,10 +215,12 @@ def build_parser() -> argparse.ArgumentParser:
                    "Terzaghi reference)")
     s.add_argument("--h-end", type=float, default=None, help="head difference at the ramp's end [m] (default 1.4 x, "
                    "or as far as the downstream reservoir's depth allows)")
-    s.add_argument("--ramp-time", type=float, default=2.0, help="ramp duration [s] (default 2)")
-    s.add_argument("--frames", type=int, default=None, help="checks of the heave along the ramp (default: "
-                   "output.frames)")
-    s.add_argument("--threshold", type=float, default=None, help="onset heave [m] (default: dx)")
+    s.add_argument("--ramp-time", type=float, default=4.0, help="ramp duration [s] (default 4: 0.04 m/s for the "
+                   "built-in scenes; faster ramps overshoot, benchmarks/RESULTS.md)")
+    s.add_argument("--frames", type=int, default=None, help="checks of the heave along the ramp (default: 20 per "
+                   "second of ramp, at least output.frames)")
+    s.add_argument("--threshold", type=float, default=None, help="onset heave [m] (default: D/150, 0.5 mm for the "
+                   "built-in scenes)")
     s.add_argument("--dx", type=float, default=None, help="particle spacing [m] (default: the scene's)")
     s.add_argument("--graph", action="store_true", help="capture each step as a CUDA graph (CUDA only; coupled "
                    "scenes need warp >= 1.20; default: captured except coupled scenes)")

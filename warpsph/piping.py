@@ -5,9 +5,15 @@ Onset criterion (documented for ``warpsph critical-head``): the heave of Terzagh
 prism — the mean upward displacement of the soil particles that start within 2 dx of
 the ground surface over the strip x_p + t/2 <= x <= x_p + t/2 + D/2 next to the
 downstream face of the pile (t the pile thickness) — exceeds ``threshold`` (default
-one particle spacing dx, well beyond the elastic heave of the scenes here, ~0.1 dx).
-The critical head is the head difference H = h_u - h_d (free-water heads of the two
-reservoirs, warpsph.reservoir.free_water_heads) at the first frame past onset.
+D/150, 0.5 mm for D = 0.075 m: 25x the elastic heave of the dense scene at 0.9 H_c,
+0.02 mm, and below the ~1 mm at which the loose prism's heave runs away; measured
+in benchmarks/RESULTS.md). The critical head is the head difference H = h_u - h_d
+(free-water heads of the two reservoirs, warpsph.reservoir.free_water_heads) at the
+first frame past onset, read off a least-squares line through the heads measured at
+the frames up to it (the per-frame head scatters by a few mm with the reservoirs'
+sloshing). The onset lags the head by the time the heave takes to grow: ramps of
+0.04 m/s (4 s for the built-in scenes) put it within 15 % of the reference at dx =
+5 mm, 0.08 m/s not (benchmarks/RESULTS.md).
 """
 
 from __future__ import annotations
@@ -166,6 +172,25 @@ class CriticalHeadResult:
                 f"H_c = {self.reference:.4g} m; ratio {ratio:.3f}\nwall time {self.wall_time:.1f} s")
 
 
+ONSET_HEAVE_PER_D = 1.0 / 150.0  # default onset heave / embedment depth (module docstring)
+
+
+def onset_heave(geom: PileGeometry) -> float:
+    """Default onset heave of the prism [m]: D/150 (module docstring)."""
+    return ONSET_HEAVE_PER_D * geom.D
+
+
+def fitted_head(times, heads, t: float) -> float:
+    """Head difference at time t from a least-squares line through the finite (t, H) pairs
+    measured so far [m]; the last measured head where fewer than three are finite."""
+    tt, hh = np.asarray(times, float), np.asarray(heads, float)
+    ok = np.isfinite(hh)
+    if ok.sum() < 3:
+        return float(hh[ok][-1]) if ok.any() else math.nan
+    slope, icpt = np.polyfit(tt[ok], hh[ok], 1)
+    return float(slope * t + icpt)
+
+
 def max_ramp_head(scene, h_start: float) -> float:
     """The largest head difference a ramp from h_start can reach before the downstream level
     falls to the soil surface + 3 dx (see ramp_scene)."""
@@ -245,7 +270,7 @@ def critical_head(scene, device=None, threshold: float | None = None, stop_at_on
     check_lattice(scene)
     geom = PileGeometry.from_scene(scene)
     dx = scene.solver.dx
-    threshold = dx if threshold is None else threshold
+    threshold = onset_heave(geom) if threshold is None else threshold
     t0 = _time.perf_counter()
     sim = Simulation(scene, device, graph=graph)
     times, heads, heaves = [], [], []
@@ -263,7 +288,7 @@ def critical_head(scene, device=None, threshold: float | None = None, stop_at_on
         if progress is not None:
             progress(t, hu - hd, heave)
         if math.isnan(h_c) and heave > threshold:
-            onset_t, h_c = t, hu - hd
+            onset_t, h_c = t, fitted_head(times, heads, t)
             if stop_at_onset:
                 break
     return CriticalHeadResult(times=times, heads=heads, heaves=heaves, threshold=threshold, critical_head=h_c,
