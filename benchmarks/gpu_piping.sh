@@ -56,7 +56,7 @@ case ${1:-sweep} in
       s ramp8_2p5mm_$sc ramp sheet-pile-$sc --dx 0.0025 --ramp-time 8 --frames 160 --stop 0.002 $hr
     done
     for u in 0.005 0.0025; do  # upward seepage (VALIDATION case 9), e = 0.9 then 0.6
-      timeout "$left" python3 benchmarks/upward_seepage.py --device cuda:0 --dx $u --ramp 4 > "$OUT/sweep/upward_$u.txt" 2>&1 &
+      timeout "$left" python3 benchmarks/upward_seepage.py --device cuda:0 --dx $u --ramp 4 --out "$OUT/sweep" > "$OUT/sweep/upward_$u.txt" 2>&1 &
     done
     wait
     for f in "$OUT"/sweep/*.txt; do echo "$(basename "$f"): $(tail -n 1 "$f")"; done

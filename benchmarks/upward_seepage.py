@@ -7,12 +7,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 
 import warp as wp
 
 import warpsph
-from warpsph.piping import upward_seepage_onset
+from warpsph.piping import fitted_head, upward_seepage_onset
+from warpsph.solver import InstabilityError
 
 
 def main(argv=None):
@@ -21,6 +23,10 @@ def main(argv=None):
     ap.add_argument("--dx", type=float, default=0.005)
     ap.add_argument("--ramp", type=float, default=2.0)
     ap.add_argument("--void-ratios", type=float, nargs="+", default=[0.9, 0.6])
+    ap.add_argument("--out", default=".", help="folder for the per-void-ratio JSON series")
+    ap.add_argument("--heave", type=float, default=5e-4, help="second criterion: onset when the column's top "
+                    "heaves past this [m] (default 0.5 mm = L/200); i read off a line through the measured "
+                    "gradients after 0.3 s")
     args = ap.parse_args(argv)
     wp.config.log_level = wp.LOG_WARNING
     rows = []
@@ -30,12 +36,33 @@ def main(argv=None):
         sc.soil.void_ratio = e
         sc.solver.t_end = sc.reservoir.ramp_time = args.ramp
         t0 = time.perf_counter()
-        r = upward_seepage_onset(sc, args.device, progress=lambda t, i, s, h: print(
-            f"e {e} t {t:.3f} i {i:.3f} mean sigma'_yy {s:9.1f} Pa heave {h * 1e3:.3f} mm", flush=True))
-        rows.append(dict(e=e, dx=args.dx, onset=r.onset_gradient, i_c=r.critical_gradient,
-                         wall_s=time.perf_counter() - t0, series=dict(t=r.times, i=r.gradients,
-                                                                      sigma=r.mean_stress, heave=r.heaves)))
-        print(r.text(), flush=True)
+        series = dict(t=[], i=[], sigma=[], heave=[])
+
+        def show(t, i, sig, h, e=e):
+            for k, v in zip(series, (t, i, sig, h)):
+                series[k].append(v)
+            print(f"e {e} t {t:.3f} i {i:.3f} mean sigma'_yy {sig:9.1f} Pa heave {h * 1e3:.3f} mm", flush=True)
+
+        status, onset = "ok", float("nan")
+        try:
+            r = upward_seepage_onset(sc, args.device, progress=show)
+            onset, i_c = r.onset_gradient, r.critical_gradient
+            print(r.text(), flush=True)
+        except InstabilityError as exc:  # e.g. a splash out of the domain late in the ramp: keep the series
+            status = f"InstabilityError: {exc}"
+            i_c = (sc.soil.specific_gravity - 1.0) / (1.0 + e)
+            print(status, flush=True)
+        t, h = series["t"], series["heave"]
+        k = next((j for j, v in enumerate(h) if v > args.heave), None)
+        late = [j for j in range(len(t)) if t[j] >= 0.3 and (k is None or j <= k)]
+        i_heave = (fitted_head([t[j] for j in late], [series["i"][j] for j in late], t[k])
+                   if k is not None and late else float("nan"))
+        print(f"e {e}: heave > {args.heave * 1e3:g} mm at t = {t[k] if k is not None else float('nan'):.3f} s, "
+              f"i = {i_heave:.4g} (fitted; i_c = {i_c:.4g}, error {i_heave / i_c - 1:+.1%})", flush=True)
+        rows.append(dict(e=e, dx=args.dx, ramp=args.ramp, onset=onset, onset_by_heave=i_heave, i_c=i_c, status=status,
+                         wall_s=time.perf_counter() - t0, series=series))
+        with open(os.path.join(args.out, f"upward_seepage_e{e:g}_dx{args.dx:g}.json"), "w") as fh:
+            json.dump(rows[-1], fh)
     print(json.dumps([{k: v for k, v in r.items() if k != "series"} for r in rows]))
 
 
