@@ -6,14 +6,14 @@ prism — the mean upward displacement of the soil particles that start within 2
 the ground surface over the strip x_p + t/2 <= x <= x_p + t/2 + D/2 next to the
 downstream face of the pile (t the pile thickness) — exceeds ``threshold`` (default
 D/150, 0.5 mm for D = 0.075 m: 25x the elastic heave of the dense scene at 0.9 H_c,
-0.02 mm, and below the ~1 mm at which the loose prism's heave runs away; measured
-in benchmarks/RESULTS.md). The critical head is the head difference H = h_u - h_d
+0.02 mm, and below the 1-3 mm the loose prism heaves at 1.1 H_c; measured in
+benchmarks/RESULTS.md). The critical head is the head difference H = h_u - h_d
 (free-water heads of the two reservoirs, warpsph.reservoir.free_water_heads) at the
 first frame past onset, read off a least-squares line through the heads measured at
 the frames up to it (the per-frame head scatters by a few mm with the reservoirs'
 sloshing). The onset lags the head by the time the heave takes to grow: ramps of
-0.04 m/s (4 s for the built-in scenes) put it within 15 % of the reference at dx =
-5 mm, 0.08 m/s not (benchmarks/RESULTS.md).
+0.04 m/s (4 s for the built-in scenes) put it within 5 % of the reference for both
+sands at dx = 5 mm, 0.08 m/s +14 % (loose) and +21 % (dense) (benchmarks/RESULTS.md).
 """
 
 from __future__ import annotations
