@@ -46,6 +46,7 @@ case ${1:-sweep} in
     if timeout 200 python3 benchmarks/probe_graph.py 0.00125 > "$OUT/probe.txt" 2>&1; then G="--graph"; fi
     cat "$OUT/probe.txt"
     left=$(( END - $(date +%s) - 15 ))
+    if [ "$left" -lt 60 ]; then echo "converge: only ${left} s left after the probe; nothing run"; exit 1; fi
     K=${PERM:+--permeability $PERM}  # PERM=0.01: the soil's k [m/s] for every run (default: the scenes')
     s() { local name=$1; shift; timeout "$left" python3 benchmarks/piping_sweep.py "$@" $G $K --json "$OUT/sweep/$name.json" > "$OUT/sweep/$name.txt" 2>&1 & }
     for sc in loose dense; do

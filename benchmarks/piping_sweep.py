@@ -78,7 +78,8 @@ def main(argv=None):
     t0 = time.perf_counter()
     sim = Simulation(sc, args.device, graph=True if args.graph else None)
     n_part = sum(len(v["position"]) for v in sim.frame().layers.values())
-    rec = dict(mode=args.mode, scene=args.scene, dx=dx, permeability=sc.soil.permeability, reference=ref, particles=n_part, device=args.device,
+    rec = dict(mode=args.mode, scene=args.scene, dx=dx, permeability=sc.soil.permeability, reference=ref,
+               particles=n_part, device=args.device,
                gpu=wp.get_device(args.device).name, ramp_time=args.ramp_time if args.mode == "ramp" else 0.0,
                t=[], H=[], heave=[], dmax=[], base_stress=[], base_head=[], moved=[], wall=[], steps=[])
     for k in range(1, args.frames + 1):

@@ -23,7 +23,7 @@ def main(argv=None):
     ap.add_argument("--dx", type=float, default=0.005)
     ap.add_argument("--ramp", type=float, default=2.0)
     ap.add_argument("--void-ratios", type=float, nargs="+", default=[0.9, 0.6])
-    ap.add_argument("--out", default=".", help="folder for the per-void-ratio JSON series")
+    ap.add_argument("--out", default=None, help="folder for the per-void-ratio JSON series (default: none written)")
     ap.add_argument("--heave", type=float, default=5e-4, help="second criterion: onset when the column's top "
                     "heaves past this [m] (default 0.5 mm = L/200); i read off a line through the measured "
                     "gradients after 0.3 s")
@@ -61,8 +61,9 @@ def main(argv=None):
               f"i = {i_heave:.4g} (fitted; i_c = {i_c:.4g}, error {i_heave / i_c - 1:+.1%})", flush=True)
         rows.append(dict(e=e, dx=args.dx, ramp=args.ramp, onset=onset, onset_by_heave=i_heave, i_c=i_c, status=status,
                          wall_s=time.perf_counter() - t0, series=series))
-        with open(os.path.join(args.out, f"upward_seepage_e{e:g}_dx{args.dx:g}.json"), "w") as fh:
-            json.dump(rows[-1], fh)
+        if args.out:
+            with open(os.path.join(args.out, f"upward_seepage_e{e:g}_dx{args.dx:g}.json"), "w") as fh:
+                json.dump(rows[-1], fh)
     print(json.dumps([{k: v for k, v in r.items() if k != "series"} for r in rows]))
 
 

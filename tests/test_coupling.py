@@ -153,3 +153,19 @@ def test_captured_coupled_step_matches_direct_steps(device):
             np.testing.assert_array_equal(a, b, err_msg=key)
         else:
             np.testing.assert_allclose(b, a, rtol=0, atol=1e-5 * max(float(np.abs(a).max()), 1e-12), err_msg=key)
+
+
+def test_graph_asked_for_a_coupled_scene_needs_warp_120(monkeypatch, tmp_path, capsys):
+    """graph=True (or `--graph`) for a scene with water and soil under warp < 1.20, whose captured
+    coupled step was wrong on CUDA (benchmarks/NOTES.md), is a ConfigError naming the need, not
+    silently replaced by direct launches; left unset, the scene launches directly."""
+    import warpsph.simulation as simulation
+    from warpsph.cli import main
+
+    monkeypatch.setattr(simulation, "_warp_version", lambda: (1, 19))
+    with pytest.raises(warpsph.params.ConfigError, match=r"graph = True: .* warp >= 1.20"):
+        Simulation(warpsph.builtin_scene("submerged-soil"), "cpu", graph=True)
+    assert not Simulation(warpsph.builtin_scene("submerged-soil"), "cpu").use_graph
+    assert main(["run", "submerged-soil", "--graph", "--out", str(tmp_path), "--t-end", "1e-4", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "warp >= 1.20" in err and "Traceback" not in err

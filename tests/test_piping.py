@@ -121,8 +121,9 @@ def test_fitted_head_reads_the_ramp_through_the_scatter():
     """critical_head reads H off a least-squares line through the measured heads: on a ramp
     H = 0.14 + 0.04 t sampled at 40 frames with the reservoirs' measured scatter (s.d.
     0.0037 m, benchmarks/RESULTS.md), the fitted H at the last frame is within three standard
-    errors of the line at its end point (sigma sqrt(1/n + 3(n-1)/(n(n+1))) ~ 2 sigma/sqrt(n):
-    3.5 mm for three), where a single frame's reading may be off by 3 sigma = 11 mm."""
+    errors of the line at its end point (one is sigma sqrt(1/n + 3(n-1)/(n(n+1))) ~ 2 sigma/sqrt(n)
+    for n equally spaced frames: three are 3.5 mm), where a single frame's reading may be off by
+    3 sigma = 11 mm."""
     from warpsph.piping import fitted_head
 
     rng = np.random.default_rng(7)

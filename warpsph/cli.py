@@ -146,9 +146,12 @@ def _cmd_critical_head(args) -> int:
     return 0
 
 
+GRAPH_HELP = ("capture the step once as a graph and replay it (on CUDA a CUDA graph); scenes with water and soil "
+              "need warp >= 1.20 for it (an error otherwise); default: captured on CUDA except such scenes")
+
+
 def _graph(args):
-    """--graph: capture each step as a CUDA graph (coupled scenes: warp >= 1.20); default: the
-    Simulation's choice (captured on CUDA, except coupled scenes)."""
+    """--graph: graph=True for Simulation; without it, the Simulation's own choice (None)."""
     return True if getattr(args, "graph", False) else None
 
 
@@ -200,8 +203,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--usd", action="store_true", help="also write a USD point-cloud animation (.usdc)")
     s.add_argument("--h5", dest="h5", action="store_true", default=None, help="write HDF5 frames (default on)")
     s.add_argument("--no-h5", dest="h5", action="store_false", help="do not write HDF5")
-    s.add_argument("--graph", action="store_true", help="capture each step as a CUDA graph (CUDA only; coupled "
-                   "scenes need warp >= 1.20; default: captured except coupled scenes)")
+    s.add_argument("--graph", action="store_true", help=GRAPH_HELP)
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.add_argument("--verbose", action="store_true", help="show Warp's messages (kernel compilation, devices)")
     s.set_defaults(func=_cmd_run)
@@ -222,8 +224,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--threshold", type=float, default=None, help="onset heave [m] (default: D/150, 0.5 mm for the "
                    "built-in scenes)")
     s.add_argument("--dx", type=float, default=None, help="particle spacing [m] (default: the scene's)")
-    s.add_argument("--graph", action="store_true", help="capture each step as a CUDA graph (CUDA only; coupled "
-                   "scenes need warp >= 1.20; default: captured except coupled scenes)")
+    s.add_argument("--graph", action="store_true", help=GRAPH_HELP)
     s.add_argument("--quiet", action="store_true", help="no per-frame lines")
     s.set_defaults(func=_cmd_critical_head)
     s = sub.add_parser("piping", help="the paper's result: sheet-pile-loose against sheet-pile-dense at one head",
@@ -236,8 +237,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--t-end", type=float, default=None, help="end time [s] of both runs (default: the scenes')")
     s.add_argument("--dx", type=float, default=None, help="particle spacing [m] of both runs (default: the "
                    "scenes', 5 mm; 1.25 mm gives 1.3e5 particles; dx must divide the pile's 5 mm)")
-    s.add_argument("--graph", action="store_true", help="capture each step as a CUDA graph (CUDA only; coupled "
-                   "scenes need warp >= 1.20; default: captured except coupled scenes)")
+    s.add_argument("--graph", action="store_true", help=GRAPH_HELP)
     s.add_argument("--quiet", action="store_true", help="no progress bars")
     s.add_argument("--verbose", action="store_true", help="show Warp's messages")
     s.set_defaults(func=_cmd_piping)

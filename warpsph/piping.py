@@ -181,8 +181,9 @@ def onset_heave(geom: PileGeometry) -> float:
 
 
 def fitted_head(times, heads, t: float) -> float:
-    """Head difference at time t from a least-squares line through the finite (t, H) pairs
-    measured so far [m]; the last measured head where fewer than three are finite."""
+    """The value at time t of a least-squares line through the finite (time, value) pairs
+    measured so far — here the head difference H [m] along a ramp (also used for the measured
+    gradient of benchmarks/upward_seepage.py); the last finite value where fewer than three."""
     tt, hh = np.asarray(times, float), np.asarray(heads, float)
     ok = np.isfinite(hh)
     if ok.sum() < 3:

@@ -122,9 +122,10 @@ class Simulation:
     Args:
         scene: the validated scene.
         device: "cpu" (default), "cuda" or "cuda:N".
-        graph: capture the step as a CUDA graph (default: on for CUDA devices; off by default
-            for scenes with water and soil, whose captured step was wrong on CUDA with warp 1.19:
-            benchmarks/NOTES.md; graph=True captures them with warp >= 1.20).
+        graph: capture the step as a graph and replay it (default: on for CUDA devices; off by
+            default for scenes with water and soil, whose captured step was wrong on CUDA with warp
+            1.19: benchmarks/NOTES.md; graph=True captures them with warp >= 1.20 and is a
+            ConfigError with an older warp). On the CPU a capture is recorded and replayed.
     """
 
     def __init__(self, scene: Scene, device: str | None = None, graph: bool | None = None):
@@ -137,12 +138,16 @@ class Simulation:
         self._mass_start = self.layer_masses()  # the ledger's start (after the porosity scaling)
         self._check_fixed_dt()
         self.use_graph = wp.get_device(self.device).is_cuda if graph is None else graph
-        if self.solver.coupling is not None and self.use_graph and (graph is None or _warp_version() < (1, 20)):
+        if self.solver.coupling is not None and self.use_graph:
             # Known issue (benchmarks/NOTES.md): with warp 1.19 a captured coupled step (two HashGrid
             # builds in one graph) diverges from direct launches on CUDA from the first step, while
             # direct launches match the CPU. Coupled scenes launch directly unless graph=True is
             # asked for explicitly with warp >= 1.20 (whose grid build is capture-safe).
-            self.use_graph = False
+            if graph and _warp_version() < (1, 20):
+                raise ConfigError(f"graph = True: a scene with water and soil is captured only with warp >= 1.20 "
+                                  f"(installed {wp.__version__}); leave graph unset (direct launches) or "
+                                  "upgrade warp-lang")
+            self.use_graph = bool(graph)
         self._graph = None
         self._resume = None  # a RunPoint after resume(): where run() continues
         self._snapshot = None  # a checkpoint.Snapshot during run() with HDF5 output: the last good state
