@@ -121,7 +121,7 @@ def test_resume_equals_uninterrupted_coupled_with_reservoirs(tmp_path):
 
 def test_resume_mid_frame_drops_later_frames(tmp_path, monkeypatch):
     """submerged-soil with 16-step batches (3 per frame) and a checkpoint after every batch; its
-    damping ends once the soil's largest speed, having risen above 2e-4 m/s, falls below it. The
+    damping ends once the soil's largest speed, having risen above 1.5e-4 m/s, falls below it. The
     run goes on to its end; then the last checkpoint before the switch, inside frame 3 with the
     switch armed, is put back and resumed: the frames written after it are dropped and written
     again (5 frames, not 7), and all equal the uninterrupted run's (a lost 'armed' would leave
@@ -129,7 +129,7 @@ def test_resume_mid_frame_drops_later_frames(tmp_path, monkeypatch):
     monkeypatch.setattr(simulation, "BATCH_MAX", 16)
 
     def scene():
-        return _scene("submerged-soil", 0.01, 4, damping_time=0.0, damping_until_speed=2e-4)
+        return _scene("submerged-soil", 0.01, 4, damping_time=0.0, damping_until_speed=1.5e-4)
 
     a, b = str(tmp_path / "a"), str(tmp_path / "b")
     Simulation(scene(), "cpu").run(out_dir=a, progress=False)

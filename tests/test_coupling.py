@@ -28,8 +28,9 @@ def _momentum(model, state):
 def test_momentum_of_both_layers_is_conserved(device):
     """A periodic box without gravity or walls: water streams through a free elastic
     soil band (so both the drag and the pore-pressure force at the band's faces act).
-    Every coupling force is a pair force, equal and opposite, so the total momentum
-    of both layers stays constant to float32 round-off (measured 3e-7 of the initial
+    The drag is a pair force, equal and opposite, and the buoyancy on the soil is the
+    exact reaction of the water's p grad n term (a sum over water-water-soil triples,
+    THEORY section 10), so the total momentum of both layers stays constant to float32 round-off (measured 3e-7 of the initial
     momentum after 200 steps, in which a quarter of it passes to the soil)."""
     L, H, dx = 0.1, 0.08, 0.005
     b = ModelBuilder(2, dx, (0, 0), (L, H), gravity=(0.0, 0.0), periodic=[True, True])
@@ -73,19 +74,26 @@ def test_submerged_soil_at_rest(device):
     """Case 7: still water over saturated sand. Pore pressure hydrostatic through the soil,
     p = rho_w g (0.2 - y), and effective vertical stress sigma'_v = -gamma' (0.1 - y),
     gamma' = (G_s - 1)/(1 + e) gamma_w. Budget at H_w/dx = 40: the hydrostatic lattice
-    error of the water layer alone (1 %, tests/test_water.py) and, for sigma', the
-    soil surface where the pore pressure is 4 % low over a band of 2h (the two
-    discrete forms of -n grad p, THEORY section 10): measured 0.9 % and 1.9 % at
-    t = 0.5 s (0.3 s damped, then free); bounds 2 % and 3 %."""
+    error of the water layer alone (1 %, tests/test_water.py) for p, twice that for
+    sigma' (the soil's own geostatic error, tests/test_soil.py, on top): measured 0.20 %
+    and 1.24 % at t = 0.5 s (0.3 s damped, then free); bounds 1 % and 2 %.
+    The soil surface, where n jumps from 0.375 to 1, has the same budget: mean p in
+    the 2 dx band below it within 1 % (measured -0.3 %; it was -3.1 % when the
+    water's p grad n came from the soil kernel rather than from the water's own
+    sampling of n, THEORY section 10)."""
     sc = warpsph.builtin_scene("submerged-soil")
     sim = Simulation(sc, device)
     sim.advance_to(sc.solver.t_end)
     fr = sim.frame()
     err = A.submerged_errors(fr, sc, water_top=0.2, soil_top=0.1)
     err_p, err_s = err["pore_pressure"], err["effective_stress"]
-    assert err_p < 0.02 and err_s < 0.03, (err_p, err_s)
+    assert err_p < 0.01 and err_s < 0.02, (err_p, err_s)
     assert err["max_displacement"] < 0.05 * sc.solver.dx
     w = fr.layers["water"]
+    y = w["position"][:, 1]
+    band = (y > 0.1 - 2 * sc.solver.dx) & (y < 0.1)
+    p_ref = sc.water.density * G * (0.2 - y[band])
+    assert abs(np.mean(w["pressure"][band] - p_ref) / np.mean(p_ref)) < 0.01
     in_soil = w["porosity"] < 0.5
     np.testing.assert_allclose(np.median(w["porosity"][in_soil]), sc.soil.porosity, rtol=2e-3)
 

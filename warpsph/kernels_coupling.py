@@ -10,9 +10,11 @@ Discrete form (a = water, s = soil particle, V = m/rho, v_s = (1 - n0) m_s/rho_s
 the solid volume of a soil particle, constant since grains are incompressible):
 
     n_a      = 1 - sum_s v_s W_as - sum_w V_w (1 - n_w) W_aw          (water_porosity)
-    water:   -n grad p = -grad(n p) + p grad n; the first term in water_momentum,
-             p grad n (a pair sum over soil) here, its reaction on the soil is
-    soil:    f_s = sum_a V_a p_a v_s grad_a W_as  (= -(1 - n) grad p V_s)   (soil_coupling)
+    water:   -n grad p = -grad(n p) + p grad n, both in water_momentum: p_a G^n_a with
+             G^n_a = sum_b V_b (n_b - n_a) grad_a W_ab, the porosity gradient the
+             water's symmetric sum of n p holds; its reaction on the soil is
+    soil:    f_s = -v_s sum_a V_a W_as G^p_a  (= -(1 - n) grad p V_s)     (soil_coupling)
+             G^p_a = sum_b V_b (p_a + p_b) grad_a W_ab (water_momentum)
     drag:    f_a<-s = -m_a chi_a V_s W_as (v_a - v_s + dt (A_a - A_s)) = -f_s<-a
 
 chi_a = beta_w/(1 + (beta_w + beta_s) dt), beta_w = n g/k, beta_s = n^2 rho_w g/(k rho_d):
@@ -126,20 +128,19 @@ def water_porosity(
     xs: wp.array(dtype=wp.vec3),
     hs: wp.array(dtype=float),
     n_out: wp.array(dtype=float),
-    grad_n_out: wp.array(dtype=wp.vec3),
 ):
-    """Porosity and its gradient at each water particle from the soil layer:
+    """Porosity at each water particle from the soil layer:
 
-        n_a = 1 - sum_s v_s W_as - sum_w V_w (1 - n_w) W_aw,   grad n_a = - sum (same) grad_a W
+        n_a = 1 - sum_s v_s W_as - sum_w V_w (1 - n_w) W_aw
 
     (walls.porosity = n_w from soil_wall_porosity), floored at n_min. n = 1 away from soil.
+    Its gradient is taken where it is used, over the water particles (water_momentum).
     """
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
     xi = x[i]
     hi = h[i]
     phi = float(0.0)
-    grad = wp.vec3(0.0)
     for img in range(space.image_count):
         shift = image_shift(space, xi, img)
         if not image_valid(shift):
@@ -151,9 +152,7 @@ def water_porosity(
             hab = 0.5 * (hi + hs[s])
             if not cross_in_reach(plates, q, xs[s], r2, hab):
                 continue
-            r = wp.sqrt(r2)
-            phi += cp.solid_volume * cubic_w(r, hab, space.norm, space.dim)
-            grad += (cp.solid_volume * cubic_f(r, hab, space.norm, space.dim)) * d
+            phi += cp.solid_volume * cubic_w(wp.sqrt(r2), hab, space.norm, space.dim)
         if walls_near(walls, q):
             for w in wp.hash_grid_query(walls.grid, q, space.radius):
                 sol = 1.0 - walls.porosity[w]
@@ -164,11 +163,8 @@ def water_porosity(
                 hab = 0.5 * (hi + cp.h0)
                 if r2 >= 4.0 * hab * hab or not plate_ghost_seen(plates, walls.side[w], xi, walls.position[w]):
                     continue
-                r = wp.sqrt(r2)
-                phi += walls.volume * sol * cubic_w(r, hab, space.norm, space.dim)
-                grad += (walls.volume * sol * cubic_f(r, hab, space.norm, space.dim)) * d
+                phi += walls.volume * sol * cubic_w(wp.sqrt(r2), hab, space.norm, space.dim)
     n_out[i] = wp.max(1.0 - phi, cp.n_min)
-    grad_n_out[i] = -grad
 
 
 @wp.kernel
@@ -187,7 +183,7 @@ def soil_coupling(
     x: wp.array(dtype=wp.vec3),
     v: wp.array(dtype=wp.vec3),
     rho: wp.array(dtype=float),
-    p: wp.array(dtype=float),
+    pore_grad: wp.array(dtype=wp.vec3),
     h: wp.array(dtype=float),
     mass: wp.array(dtype=float),
     n: wp.array(dtype=float),
@@ -197,12 +193,16 @@ def soil_coupling(
 ):
     """Pore pressure and drag on each soil particle s from the water layer:
 
-        buoyancy:  A_s += (1/m_s) [sum_a V_a p_a v_s grad_a W_as + sum_w V_w p_w v_s grad_w W_ws]
+        buoyancy:  A_s += -(v_s/m_s) (1 + S_w/S_a) sum_a V_a W_as G^p_a,   S_a = sum_a V_a W_as
         drag:      D_s  = (1/rho_s) sum_a m_a chi_a W_as (v_a - v_s + dt (A_a - A_s))
 
-    (water wall ghosts w carry the pore pressure p_w = P_w/n_w). A_s (in acc_s,
-    updated in place) is the soil's acceleration without drag, A_a the water's.
-    The drag goes to drag_out and is added after water_drag has read A_s.
+    G^p_a = sum_b V_b (p_a + p_b) grad_a W_ab (~ grad p) from water_momentum: the
+    buoyancy is the exact reaction of the water's p_a G^n_a term (docs/THEORY.md
+    section 10), -v_s grad p = -(1 - n) V_s grad p. Water wall ghosts (weight
+    S_w = sum_w V_w W_ws) take the mean G^p of the water around s (factor
+    1 + S_w/S_a; 1 away from walls, so momentum stays exact there). A_s (in
+    acc_s, updated in place) is the soil's acceleration without drag, A_a the
+    water's. The drag goes to drag_out and is added after water_drag has read A_s.
     """
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
@@ -210,6 +210,8 @@ def soil_coupling(
     hi = hs[i]
     dt = float(dt_arr[0])
     buoy = wp.vec3(0.0)
+    sa = float(0.0)
+    sw = float(0.0)
     s0 = float(0.0)
     s1 = wp.vec3(0.0)
     for img in range(space.image_count):
@@ -223,10 +225,12 @@ def soil_coupling(
             hab = 0.5 * (hi + h[a])
             if not cross_in_reach(plates, q, x[a], r2, hab):
                 continue
-            r = wp.sqrt(r2)
             ma = mass[a]
-            buoy -= ((ma / rho[a]) * p[a] * cp.solid_volume * cubic_f(r, hab, space.norm, space.dim)) * d
-            c = ma * drag_chi(cp, n[a], dt) * cubic_w(r, hab, space.norm, space.dim)
+            wgt = cubic_w(wp.sqrt(r2), hab, space.norm, space.dim)
+            va = (ma / rho[a]) * wgt
+            sa += va
+            buoy += va * pore_grad[a]
+            c = ma * drag_chi(cp, n[a], dt) * wgt
             s0 += c
             s1 += c * (v[a] + dt * acc[a])
         if walls_near(water_walls, q):
@@ -237,10 +241,10 @@ def soil_coupling(
                 xw = water_walls.position[w]
                 if r2 >= 4.0 * hab * hab or not plate_ghost_seen(plates, water_walls.side[w], xi, xw):
                     continue
-                pw = water_walls.pressure[w] / water_walls.porosity[w]
-                r = wp.sqrt(r2)
-                buoy -= (water_walls.volume * pw * cp.solid_volume * cubic_f(r, hab, space.norm, space.dim)) * d
-    As = acc_s[i] + buoy * (1.0 / cp.soil_mass)
+                sw += water_walls.volume * cubic_w(wp.sqrt(r2), hab, space.norm, space.dim)
+    if sw > 0.0 and sa > 0.0:
+        buoy = buoy * (1.0 + sw / sa)
+    As = acc_s[i] - buoy * (cp.solid_volume / cp.soil_mass)
     acc_s[i] = As
     drag_out[i] = (s1 - s0 * (vs[i] + dt * As)) * (1.0 / rhos[i])
 

@@ -345,14 +345,14 @@ def water_momentum(
     h: wp.array(dtype=float),
     mass: wp.array(dtype=float),
     poro: wp.array(dtype=float),
-    grad_n: wp.array(dtype=wp.vec3),
     acc_out: wp.array(dtype=wp.vec3),
+    pore_grad_out: wp.array(dtype=wp.vec3),
 ):
     """Momentum of water (paper eq. 5), one pass over water and wall neighbours,
     with rho the apparent density n rho_w and P = n p the apparent pressure
     (n = 1 outside soil):
 
-      dv_a/dt = - sum_b m_b (P_a/rho_a^2 + P_b/rho_b^2) grad_a W_ab + (p_a/rho_a) grad n_a
+      dv_a/dt = - sum_b m_b (P_a/rho_a^2 + P_b/rho_b^2) grad_a W_ab + (p_a/rho_a) G^n_a
                 + sum_b m_b (mu_a + mu_b)/(rho_a rho_b) x_ab.grad_a W_ab/(r^2+eta^2) v_ab   (Morris et al. 1997)
                 - sum_b m_b Pi_ab grad_a W_ab                                               (Monaghan 1992)
                 + g,
@@ -360,11 +360,19 @@ def water_momentum(
 
     The first two terms are -grad(n p)/rho + p grad(n)/rho = -n grad(p)/rho, the
     pore-water pressure force per unit mixture volume of METHOD.md section 4
-    (docs/THEORY.md section 10); grad n comes from the soil layer
-    (kernels_coupling.water_porosity) and the reaction of p grad n acts on the
-    soil there. Wall neighbours use the ghost values (apparent pressure and
-    density, mirrored velocity, m_w = rho_w V_w). Pairs separated by a plate do
-    not interact.
+    (docs/THEORY.md section 10). G^n_a = sum_b V_b (n_b - n_a) grad_a W_ab is the
+    porosity gradient sampled at the water particles, the one the symmetric sum
+    holds, so that the two cancel exactly and leave -n_a sum_b V_b (p_a + p_b)
+    grad_a W_ab: no force proportional to p where n jumps. Its reaction acts on
+    the soil through
+
+      pore_grad_out_a = G^p_a = sum_b V_b (p_a + p_b) grad_a W_ab   (~ grad p)
+
+    (kernels_coupling.soil_coupling). Wall neighbours use the ghost values
+    (apparent pressure P_w = n_w p_w and density, mirrored velocity, porosity
+    n_w, m_w = rho_w V_w). Pairs separated by a plate do not interact. With
+    n = 1 everywhere (no soil) G^n = 0 and G^p is not written (pore_grad_out
+    of length 0).
     """
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
@@ -372,8 +380,12 @@ def water_momentum(
     vi = v[i]
     rhoi = rho[i]
     hi = h[i]
-    pri = poro[i] * p[i] / (rhoi * rhoi)
+    ni = poro[i]
+    pi = p[i]
+    pri = ni * pi / (rhoi * rhoi)
     a = wp.vec3(0.0)
+    gn = wp.vec3(0.0)  # G^n: porosity gradient sampled at the water particles
+    gp = wp.vec3(0.0)  # G^p: pore-pressure gradient, for the soil's buoyancy
     for img in range(space.image_count):
         shift = image_shift(space, xi, img)
         if not image_valid(shift):
@@ -399,6 +411,9 @@ def water_momentum(
                 mu_ab = hab * vr / (r2 + eta)
                 coef += m * wat.alpha * wat.c0 * mu_ab / (0.5 * (rhoi + rhoj))
             a += coef * gw + coef_v * vab
+            vol = m / rhoj
+            gn += (vol * (poro[j] - ni)) * gw
+            gp += (vol * (pi + p[j])) * gw
         if walls_near(walls, q):
             for w in wp.hash_grid_query(walls.grid, q, space.radius):
                 d = q - walls.position[w]
@@ -420,7 +435,12 @@ def water_momentum(
                     mu_ab = hab * vr / (r2 + eta)
                     coef += mw * wat.alpha * wat.c0 * mu_ab / (0.5 * (rhoi + rhow))
                 a += coef * gw + coef_v * vab
-    acc_out[i] = a + (p[i] / rhoi) * grad_n[i] + wat.gravity
+                nw = walls.porosity[w]
+                gn += (walls.volume * (nw - ni)) * gw
+                gp += (walls.volume * (pi + walls.pressure[w] / nw)) * gw
+    acc_out[i] = a + (pi / rhoi) * gn + wat.gravity
+    if pore_grad_out.shape[0] > 0:
+        pore_grad_out[i] = gp
 
 
 @wp.kernel

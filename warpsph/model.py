@@ -96,7 +96,8 @@ class Model:
         """A fresh State holding the initial particle data."""
         layers = {}
         for name, lm in self.layers.items():
-            layers[name] = LayerState.create(lm, self.walls_of(name).count, self.device)
+            coupled = len(self.layers) > 1
+            layers[name] = LayerState.create(lm, self.walls_of(name).count, self.device, coupled)
         return State(layers=layers, device=self.device)
 
 
@@ -129,13 +130,14 @@ class LayerState:
     # water only (None for soil): porosity seen from the soil layer (1 without soil)
     particle_mass: wp.array = None  # per-particle mass [kg]: n0 rho0 dx^d (set at the first initialize)
     particle_porosity: wp.array = None  # n at the particle (kernels_coupling.water_porosity)
-    particle_porosity_grad: wp.array = None  # grad n [1/m]
+    pore_grad: wp.array = None  # G^p ~ grad p [Pa/m], for the soil's buoyancy (coupled scenes; else empty;
+    # written and read within a step, so neither reordered nor checkpointed)
     wall_porosity: wp.array = None  # n at each wall particle
     # soil only: the drag acceleration from water (coupled scenes)
     particle_drag: wp.array = None
 
     @staticmethod
-    def create(lm: LayerModel, wall_count: int, device) -> "LayerState":
+    def create(lm: LayerModel, wall_count: int, device, coupled: bool = False) -> "LayerState":
         n = lm.count
         soil = lm.phase == PHASE_SOIL
         mat = lambda m: wp.zeros(m, dtype=wp.mat33, device=device) if soil else None
@@ -163,7 +165,7 @@ class LayerState:
             wall_stress=mat(wall_count),
             particle_mass=None if soil else wp.full(n, lm.particle_mass, dtype=float, device=device),
             particle_porosity=None if soil else wp.ones(n, dtype=float, device=device),
-            particle_porosity_grad=None if soil else wp.zeros(n, dtype=wp.vec3, device=device),
+            pore_grad=None if soil else wp.zeros(n if coupled else 0, dtype=wp.vec3, device=device),
             wall_porosity=None if soil else wp.ones(wall_count, dtype=float, device=device),
             particle_drag=wp.zeros(n, dtype=wp.vec3, device=device) if soil else None,
         )

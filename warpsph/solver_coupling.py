@@ -46,7 +46,7 @@ class Coupling:
         self.params = cp
 
     def porosity(self, so: State):
-        """n_w at the walls, then n and grad n at the water particles."""
+        """n_w at the walls, then n at the water particles."""
         m = self.model
         w, s = so.layers[self.water.name], so.layers[self.soil.name]
         ww = self.water.wm  # porosity at the walls the water sees
@@ -58,7 +58,7 @@ class Coupling:
         wp.launch(kcp.water_porosity, dim=self.water.layer.count, device=m.device,
                   inputs=[m.space, self.water.plates, self.params, self.water.grid.id, self.soil.grid.id, self.water.walls(w),
                           w.particle_position, w.particle_h, s.particle_position, s.particle_h],
-                  outputs=[w.particle_porosity, w.particle_porosity_grad])
+                  outputs=[w.particle_porosity])
 
     def apply_initial_porosity(self, so: State):
         """Water particles in soil carry the pore water only: m = n m0, rho = n rho (once, at t = 0)."""
@@ -76,7 +76,7 @@ class Coupling:
                       inputs=[m.space, self.water.plates, self.params, self.soil.grid.id, self.water.grid.id,
                               self.water.walls(w), dt, s.particle_position, s.particle_velocity,
                               s.particle_density, s.particle_h, w.particle_position, w.particle_velocity,
-                              w.particle_density, w.particle_pressure, w.particle_h, w.particle_mass,
+                              w.particle_density, w.pore_grad, w.particle_h, w.particle_mass,
                               w.particle_porosity, w.particle_acceleration],
                       outputs=[s.particle_acceleration, s.particle_drag])
         wp.launch(kcp.water_drag, dim=self.water.layer.count, device=m.device,

@@ -165,8 +165,8 @@ class WaterLayerSolver(LayerSolver):
         wp.launch(kw.water_momentum, dim=self.layer.count, device=m.device,
                   inputs=[m.space, self.plates, self.params, self.grid.id, self.walls(b), b.particle_position,
                           b.particle_velocity, b.particle_density, b.particle_pressure, b.particle_h,
-                          b.particle_mass, b.particle_porosity, b.particle_porosity_grad],
-                  outputs=[b.particle_acceleration])
+                          b.particle_mass, b.particle_porosity],
+                  outputs=[b.particle_acceleration, b.pore_grad])
 
 
 def soil_law(mat: MaterialSoil) -> SoilLaw:
