@@ -21,8 +21,8 @@ from warpsph import ConfigError, builtin_names, builtin_scene, load_scene, scene
 from warpsph.config import Scene, scene_from_dict
 from warpsph.scenes import builtin_text
 
-BUILTIN = ["cohesive-block", "column-collapse", "dam-break", "darcy-column", "geostatic", "hydrostatic",
-           "poiseuille", "sheet-pile-dense", "sheet-pile-loose", "sheet-pile-seepage", "still-water",
+BUILTIN = ["cohesive-block", "column-collapse", "dam-break", "darcy-column", "darcy-reservoirs", "geostatic",
+           "hydrostatic", "poiseuille", "sheet-pile-dense", "sheet-pile-loose", "sheet-pile-seepage", "still-water",
            "submerged-soil", "upward-seepage"]
 
 

@@ -129,6 +129,32 @@ def submerged_errors(frame, scene, water_top: float, soil_top: float, g: float =
             "max_displacement": float(np.abs(s["displacement"]).max())}
 
 
+def darcy_column_errors(frame, scene, g: float = 9.81) -> dict:
+    """Darcy column between reservoirs (VALIDATION.md case 8, scene darcy-reservoirs).
+
+    In the pore water of the column (the soil block, more than 2 dx from its ends):
+    q = mean n v_y (the Darcy flux), the head h = p/(rho_w g) + y, its fitted gradient
+    i_col and the RMS departure of h from that line relative to dh; dh = mean head of
+    the free water 1-4 dx below the column minus that 1-8 dx above it. Returns q,
+    q_ref = k dh/L, i_col, i_total = dh/L and head_nonlinearity."""
+    soil = [b for b in scene.block if b.layer == "soil"][0]
+    (x0, y0), (x1, y1) = soil.lo, soil.hi
+    dx, rho = scene.solver.dx, scene.water.density
+    w = frame.layers["water"]
+    x, y = w["position"][:, 0], w["position"][:, 1]
+    h = w["pressure"] / (rho * g) + y
+    inx = (x > x0) & (x < x1)
+    col = inx & (y > y0 + 2 * dx) & (y < y1 - 2 * dx)
+    below = inx & (y > y0 - 4 * dx) & (y < y0 - dx)
+    above = inx & (y > y1 + dx) & (y < y1 + 8 * dx)
+    slope, c = np.polyfit(y[col], h[col], 1)
+    dh = float(h[below].mean() - h[above].mean())
+    q = float(np.mean(w["darcy_flux"][col, 1]))
+    lin = float(np.sqrt(np.mean((h[col] - (slope * y[col] + c)) ** 2)) / dh)
+    return dict(q=q, q_ref=scene.soil.permeability * dh / (y1 - y0), i_col=float(-slope),
+                i_total=dh / (y1 - y0), head_nonlinearity=lin)
+
+
 def tait_internal_energy(density, water) -> np.ndarray:
     """Internal energy per unit mass of the Tait EOS p = B((rho/rho0)^gamma - 1) [J/kg]:
 

@@ -1,0 +1,63 @@
+"""Darcy column between two reservoirs (VALIDATION.md case 8, scene ``darcy-reservoirs``):
+discharge against k dh/L and the linearity of the head, for several k at one time step.
+
+    python benchmarks/darcy_reservoirs.py --device cpu [--k 1e-2 1e-3 1e-4 1e-5] [--t-end 1.2]
+
+Measured per frame, in the pore water of the column (more than 2 dx from its ends):
+q = mean n v_y (the Darcy flux), the head h = p/(rho_w g) + y and its fitted gradient
+i_col; dh = mean head of the free water below the column minus that above it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+import warp as wp
+
+import warpsph
+from warpsph.analysis import darcy_column_errors as measure
+from warpsph.simulation import Simulation
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--device", default="cpu")
+    ap.add_argument("--k", type=float, nargs="+", default=[1e-2, 1e-3, 1e-4, 1e-5])
+    ap.add_argument("--t-end", type=float, default=1.2)
+    ap.add_argument("--frames", type=int, default=12)
+    ap.add_argument("--json", default=None)
+    args = ap.parse_args(argv)
+    wp.config.log_level = wp.LOG_WARNING
+    rows = []
+    for k in args.k:
+        sc = warpsph.builtin_scene("darcy-reservoirs")
+        sc.soil.permeability = k
+        sc.solver.t_end = args.t_end
+        sim = Simulation(sc, args.device)
+        t0 = time.perf_counter()
+        series = []
+        for j in range(1, args.frames + 1):
+            t = args.t_end * j / args.frames
+            sim.advance_to(t)
+            m = measure(sim.frame(), sc)
+            m["t"] = t
+            series.append(m)
+            print(f"k {k:g} t {t:.3f} q {m['q']:.4e} k dh/L {m['q_ref']:.4e} ratio {m['q'] / m['q_ref']:.4f} "
+                  f"i_col {m['i_col']:.4f} dh/L {m['i_total']:.4f} head nonlinearity {m['head_nonlinearity']:.4f}",
+                  flush=True)
+        last = series[-max(1, args.frames // 4):]  # the last quarter: steady
+        ratio = float(np.mean([m["q"] / m["q_ref"] for m in last]))
+        rows.append(dict(k=k, dt=sc.solver.dt, steps=int(sim.state.step), wall_s=time.perf_counter() - t0,
+                         ratio=ratio, series=series))
+        print(f"k {k:g}: q / (k dh/L) = {ratio:.4f} over the last quarter ({sim.state.step} steps of "
+              f"{sc.solver.dt:g} s, {rows[-1]['wall_s']:.0f} s)", flush=True)
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(rows, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()
