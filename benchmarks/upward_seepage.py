@@ -45,7 +45,7 @@ def main(argv=None):
 
         status, onset = "ok", float("nan")
         try:
-            r = upward_seepage_onset(sc, args.device, progress=show)
+            r = upward_seepage_onset(sc, args.device, progress=show, heave_threshold=args.heave)
             onset, i_c = r.onset_gradient, r.critical_gradient
             print(r.text(), flush=True)
         except InstabilityError as exc:  # e.g. a splash out of the domain late in the ramp: keep the series

@@ -367,27 +367,38 @@ class UpwardSeepageResult:
     heaves: list  # mean upward displacement of the top row [m]
     onset_gradient: float  # i where the mean effective stress reaches 0 (interpolated); nan if not reached
     critical_gradient: float  # (G_s - 1)/(1 + e)
+    onset_by_heave: float = math.nan  # i (line fit) when the top heaves past heave_threshold; nan if not
+    heave_threshold: float = math.nan  # [m]
 
     def text(self) -> str:
-        err = self.onset_gradient / self.critical_gradient - 1.0
-        return (f"onset of heave at i = {self.onset_gradient:.4g} (mean effective stress 0); "
-                f"i_c = (G_s - 1)/(1 + e) = {self.critical_gradient:.4g}; error {err:+.2%}")
+        ic = self.critical_gradient
+        return (f"onset of heave (top > {self.heave_threshold * 1e3:.3g} mm) at i = {self.onset_by_heave:.4g}, "
+                f"error {self.onset_by_heave / ic - 1.0:+.2%}; mean effective stress 0 at i = "
+                f"{self.onset_gradient:.4g}; i_c = (G_s - 1)/(1 + e) = {ic:.4g}")
 
 
-def upward_seepage_onset(scene, device=None, progress=None) -> UpwardSeepageResult:
+def upward_seepage_onset(scene, device=None, progress=None, heave_threshold=None, stop_factor=4.0
+                         ) -> UpwardSeepageResult:
     """Run an upward-seepage scene (a soil column over a screen, reservoirs ramping H) and find the
-    gradient at which the column's mean effective vertical stress vanishes.
+    gradient at the onset of heave, by two criteria: the column's top heaves past
+    ``heave_threshold`` (default L/200), and the column's mean effective vertical stress vanishes.
 
     The gradient is measured in the pore water itself: i = -dh/dy from a least-squares line
     through h = p/(rho_w g) + y of the water particles in the column, more than 2 dx from its
-    bottom and top (so the lag of the pore pressure behind the reservoirs does not enter)."""
+    bottom and top (so the lag of the pore pressure behind the reservoirs does not enter). It
+    scatters frame to frame (~0.1 at dx 5 mm), so the heave onset reads i off a line fitted
+    (:func:`fitted_head`) through the gradients of the frames from 0.3 s to the crossing. The
+    run stops once the heave passes ``stop_factor`` x the threshold (or at the scene's end);
+    the stress criterion is reported if it was met by then (nan otherwise)."""
     from .simulation import Simulation  # noqa: PLC0415
 
     soil = [b for b in scene.block if b.layer == "soil"][0]
     dx = scene.solver.dx
+    thr = 0.005 * (soil.hi[1] - soil.lo[1]) if heave_threshold is None else float(heave_threshold)
     sim = Simulation(scene, device)
     out = UpwardSeepageResult([], [], [], [], math.nan,
-                              (scene.soil.specific_gravity - 1.0) / (1.0 + scene.soil.void_ratio))
+                              (scene.soil.specific_gravity - 1.0) / (1.0 + scene.soil.void_ratio),
+                              heave_threshold=thr)
     n = scene.output.frames
     for k in range(1, n + 1):
         t = scene.solver.t_end * k / n
@@ -406,9 +417,14 @@ def upward_seepage_onset(scene, device=None, progress=None) -> UpwardSeepageResu
         out.heaves.append(float(np.mean(s["displacement"][top, 1])))
         if progress is not None:
             progress(t, out.gradients[-1], out.mean_stress[-1], out.heaves[-1])
-        if len(out.times) >= 2 and out.mean_stress[-1] >= 0.0 > out.mean_stress[-2]:
+        if math.isnan(out.onset_gradient) and len(out.times) >= 2 and out.mean_stress[-1] >= 0.0 > out.mean_stress[-2]:
             i0, i1 = out.gradients[-2], out.gradients[-1]
             s0, s1 = out.mean_stress[-2], out.mean_stress[-1]
             out.onset_gradient = i0 + (i1 - i0) * (0.0 - s0) / (s1 - s0)
+        if math.isnan(out.onset_by_heave) and out.heaves[-1] > thr:
+            late = [j for j, tj in enumerate(out.times) if tj >= 0.3]
+            if len(late) >= 2:
+                out.onset_by_heave = fitted_head([out.times[j] for j in late], [out.gradients[j] for j in late], t)
+        if out.heaves[-1] > stop_factor * thr and not math.isnan(out.onset_by_heave):
             break
     return out
