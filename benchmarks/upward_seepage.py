@@ -13,7 +13,7 @@ import time
 import warp as wp
 
 import warpsph
-from warpsph.piping import fitted_head, upward_seepage_onset
+from warpsph.piping import crossing_time, fitted_head, upward_seepage_onset
 from warpsph.solver import InstabilityError
 
 
@@ -53,11 +53,10 @@ def main(argv=None):
             i_c = (sc.soil.specific_gravity - 1.0) / (1.0 + e)
             print(status, flush=True)
         t, h = series["t"], series["heave"]
-        k = next((j for j, v in enumerate(h) if v > args.heave), None)
-        late = [j for j in range(len(t)) if t[j] >= 0.3 and (k is None or j <= k)]
-        i_heave = (fitted_head([t[j] for j in late], [series["i"][j] for j in late], t[k])
-                   if k is not None and late else float("nan"))
-        print(f"e {e}: heave > {args.heave * 1e3:g} mm at t = {t[k] if k is not None else float('nan'):.3f} s, "
+        k, tc = crossing_time(t, h, args.heave)  # the library's rule, kept here for runs that stop early
+        late = [j for j in range(len(t)) if t[j] >= 0.3 and j <= k]
+        i_heave = fitted_head([t[j] for j in late], [series["i"][j] for j in late], tc) if k >= 0 and late else float("nan")
+        print(f"e {e}: heave > {args.heave * 1e3:g} mm at t = {tc:.3f} s, "
               f"i = {i_heave:.4g} (fitted; i_c = {i_c:.4g}, error {i_heave / i_c - 1:+.1%})", flush=True)
         rows.append(dict(e=e, dx=args.dx, ramp=args.ramp, onset=onset, onset_by_heave=i_heave, i_c=i_c, status=status,
                          wall_s=time.perf_counter() - t0, series=series))

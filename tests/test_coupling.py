@@ -70,23 +70,32 @@ def test_darcy_flux_at_one_time_step(device, k):
     np.testing.assert_allclose(f["porosity"], sc.soil.porosity, rtol=2e-3)
 
 
-def test_darcy_column_between_reservoirs(device):
+@pytest.mark.parametrize("k", [1e-4, pytest.param(1e-3, marks=pytest.mark.xfail(
+    strict=True, reason="flux 7.9 % low, gradient inside the column 12 % below dh/L (RESULTS.md, session 4)"))])
+def test_darcy_column_between_reservoirs(device, k):
     """Case 8 (head-driven form, scene darcy-reservoirs): water rises through a rigid
     column between two head-held reservoirs (H ramped to 0.025 m over 0.2 s, L = 0.05 m).
-    At k = 1e-4 m/s the pore pressure settles in ~0.5 L^2/c_v = 0.09 s; at t = 0.8 s the
-    Darcy flux in the column is k dh/L to within the case's 5 % (measured -1.2 %; dh the
-    head drop from the free water below the column to that above it) and the head in the
-    column is linear to 2 % of dh (measured 0.6 %). (At k = 1e-3 / 1e-2 the flux is 7.9 /
-    12.2 % low: benchmarks/darcy_reservoirs.py, RESULTS.md.)"""
+    At k = 1e-4 m/s the pore pressure settles in ~0.5 L^2/c_v = 0.09 s. Averaged over
+    t = 0.5-0.8 s, against the case's 5 %: the Darcy flux in the column against k dh/L
+    (dh the head drop from the free water below the column to that above it; measured
+    -1.5 %), the head gradient inside the column against dh/L (a linear head from
+    reservoir to reservoir; measured -3.7 %), and the flux against k times that
+    gradient (local Darcy law; +2.3 %); the head's RMS departure from its own line
+    < 2 % of dh (0.6 %). At k = 1e-3 the flux is 7.9 % low (strict xfail)."""
     sc = warpsph.builtin_scene("darcy-reservoirs")
-    sc.soil.permeability = 1e-4
+    sc.soil.permeability = k
     sc.solver.t_end = 0.8
     sim = Simulation(sc, device)
-    sim.advance_to(sc.solver.t_end)
-    m = A.darcy_column_errors(sim.frame(), sc)
+    ms = []
+    for t in (0.5, 0.6, 0.7, 0.8):
+        sim.advance_to(t)
+        ms.append(A.darcy_column_errors(sim.frame(), sc))
+    m = {key: float(np.mean([x[key] for x in ms])) for key in ms[0]}
+    assert 0.4 < m["i_total"] < 0.6, m  # the ramp reached the head it holds (i = H/L = 0.5)
     assert abs(m["q"] / m["q_ref"] - 1.0) < 0.05, m
+    assert abs(m["i_col"] / m["i_total"] - 1.0) < 0.05, m
+    assert abs(m["q"] / (k * m["i_col"]) - 1.0) < 0.05, m
     assert m["head_nonlinearity"] < 0.02, m
-    assert 0.4 < m["i_total"] < 0.6  # the ramp reached the head it holds (i = H/L = 0.5)
 
 
 def test_submerged_soil_at_rest(device):

@@ -131,3 +131,16 @@ def test_fitted_head_reads_the_ramp_through_the_scatter():
     h = 0.14 + 0.04 * t + rng.normal(0.0, 0.0037, t.size)
     assert abs(fitted_head(t, h, 4.0) - 0.30) < 3 * 2 * 0.0037 / np.sqrt(t.size)
     assert fitted_head([0.1, 0.2], [0.15, float("nan")], 0.2) == 0.15  # too few points: the last finite one
+
+
+def test_crossing_time_interpolates_between_frames():
+    """The onset time is where the heave line crosses the threshold between the two frames
+    that bracket it (a frame-late reading costs up to one frame of ramp: 4 % of i_c at
+    0.05 s frames of a 2 s upward-seepage ramp)."""
+    from warpsph.piping import crossing_time
+
+    t = [0.0, 0.1, 0.2, 0.3]
+    assert crossing_time(t, [0.0, 1.0, 3.0, 5.0], 2.0) == (2, pytest.approx(0.15))
+    assert crossing_time(t, [3.0, 4.0, 5.0, 6.0], 2.0) == (0, 0.0)
+    k, tc = crossing_time(t, [0.0, 0.0, 0.0, 0.0], 2.0)
+    assert k == -1 and tc != tc

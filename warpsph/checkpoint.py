@@ -76,7 +76,7 @@ SUFFIX = ".ckpt.h5"
 LAST_GOOD = ".last_good" + SUFFIX
 """File name ending of the last good state an instability left: ``<scene>.last_good.ckpt.h5``."""
 
-FORMAT, VERSION = "warpsph-checkpoint", 1
+FORMAT, VERSION = "warpsph-checkpoint", 2  # 2: water pore_grad (scratch) replaced porosity_grad
 
 
 @dataclass
@@ -127,6 +127,9 @@ def _last_good_hint(out_dir: str) -> str:
     return f"; a last good state is there: resume it with --resume {found[0]}" if found else ""
 
 
+SCRATCH = ("pore_grad",)  # written and read within one step: not state
+
+
 def _device_arrays(sim) -> dict[str, wp.array]:
     """The device arrays a step reads from the previous one, by their path in the file."""
     out = {"state/time": sim.state.time, "state/dt": sim.state.dt, "solver/stats": sim.solver.stats,
@@ -134,6 +137,8 @@ def _device_arrays(sim) -> dict[str, wp.array]:
     for name, ls in sim.state.layers.items():
         for f in fields(ls):
             value = getattr(ls, f.name)
+            if f.name in SCRATCH:
+                continue
             if isinstance(value, wp.array):
                 out[f"state/layers/{name}/{f.name}"] = value
             elif isinstance(value, tuple):

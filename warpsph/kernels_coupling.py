@@ -20,7 +20,9 @@ the solid volume of a soil particle, constant since grains are incompressible):
 chi_a = beta_w/(1 + (beta_w + beta_s) dt), beta_w = n g/k, beta_s = n^2 rho_w g/(k rho_d):
 the backward-Euler (implicit) drag of the two-phase pair over one step, A the
 accelerations without drag (THEORY section 10). Steady Darcy flow is then exact
-at any k dt, and every pair force is equal and opposite (momentum is conserved).
+at any k dt. The drag is a pair force, equal and opposite; the buoyancy is the exact
+reaction of the water's p_a G^n_a (a sum over water-water-soil triples), so momentum is
+conserved to round-off away from walls (THEORY section 10).
 """
 
 from __future__ import annotations

@@ -370,9 +370,8 @@ def water_momentum(
 
     (kernels_coupling.soil_coupling). Wall neighbours use the ghost values
     (apparent pressure P_w = n_w p_w and density, mirrored velocity, porosity
-    n_w, m_w = rho_w V_w). Pairs separated by a plate do not interact. With
-    n = 1 everywhere (no soil) G^n = 0 and G^p is not written (pore_grad_out
-    of length 0).
+    n_w, m_w = rho_w V_w). Pairs separated by a plate do not interact. In a
+    scene without soil (pore_grad_out of length 0) neither is computed: n = 1, G^n = 0.
     """
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
@@ -386,6 +385,7 @@ def water_momentum(
     a = wp.vec3(0.0)
     gn = wp.vec3(0.0)  # G^n: porosity gradient sampled at the water particles
     gp = wp.vec3(0.0)  # G^p: pore-pressure gradient, for the soil's buoyancy
+    coupled = pore_grad_out.shape[0] > 0
     for img in range(space.image_count):
         shift = image_shift(space, xi, img)
         if not image_valid(shift):
@@ -411,9 +411,10 @@ def water_momentum(
                 mu_ab = hab * vr / (r2 + eta)
                 coef += m * wat.alpha * wat.c0 * mu_ab / (0.5 * (rhoi + rhoj))
             a += coef * gw + coef_v * vab
-            vol = m / rhoj
-            gn += (vol * (poro[j] - ni)) * gw
-            gp += (vol * (pi + p[j])) * gw
+            if coupled:
+                vol = m / rhoj
+                gn += (vol * (poro[j] - ni)) * gw
+                gp += (vol * (pi + p[j])) * gw
         if walls_near(walls, q):
             for w in wp.hash_grid_query(walls.grid, q, space.radius):
                 d = q - walls.position[w]
@@ -435,11 +436,12 @@ def water_momentum(
                     mu_ab = hab * vr / (r2 + eta)
                     coef += mw * wat.alpha * wat.c0 * mu_ab / (0.5 * (rhoi + rhow))
                 a += coef * gw + coef_v * vab
-                nw = walls.porosity[w]
-                gn += (walls.volume * (nw - ni)) * gw
-                gp += (walls.volume * (pi + walls.pressure[w] / nw)) * gw
+                if coupled:
+                    nw = walls.porosity[w]
+                    gn += (walls.volume * (nw - ni)) * gw
+                    gp += (walls.volume * (pi + walls.pressure[w] / nw)) * gw
     acc_out[i] = a + (pi / rhoi) * gn + wat.gravity
-    if pore_grad_out.shape[0] > 0:
+    if coupled:
         pore_grad_out[i] = gp
 
 

@@ -96,7 +96,8 @@ class Model:
         """A fresh State holding the initial particle data."""
         layers = {}
         for name, lm in self.layers.items():
-            coupled = len(self.layers) > 1
+            phases = {m.phase for m in self.layers.values()}
+            coupled = PHASE_WATER in phases and PHASE_SOIL in phases
             layers[name] = LayerState.create(lm, self.walls_of(name).count, self.device, coupled)
         return State(layers=layers, device=self.device)
 
@@ -131,7 +132,7 @@ class LayerState:
     particle_mass: wp.array = None  # per-particle mass [kg]: n0 rho0 dx^d (set at the first initialize)
     particle_porosity: wp.array = None  # n at the particle (kernels_coupling.water_porosity)
     pore_grad: wp.array = None  # G^p ~ grad p [Pa/m], for the soil's buoyancy (coupled scenes; else empty;
-    # written and read within a step, so neither reordered nor checkpointed)
+    # written and read within a step, so neither reordered nor checkpointed: checkpoint.SCRATCH)
     wall_porosity: wp.array = None  # n at each wall particle
     # soil only: the drag acceleration from water (coupled scenes)
     particle_drag: wp.array = None

@@ -180,6 +180,19 @@ def onset_heave(geom: PileGeometry) -> float:
     return ONSET_HEAVE_PER_D * geom.D
 
 
+def crossing_time(times, values, threshold: float) -> tuple[int, float]:
+    """First frame k with values[k] > threshold and the time of the crossing, interpolated
+    linearly between frames k-1 and k (times[0] if the first frame is already past it);
+    (-1, nan) if it is never crossed."""
+    for k, v in enumerate(values):
+        if v > threshold:
+            if k == 0:
+                return 0, float(times[0])
+            v0, t0, t1 = values[k - 1], times[k - 1], times[k]
+            return k, float(t0 + (t1 - t0) * (threshold - v0) / (v - v0))
+    return -1, math.nan
+
+
 def fitted_head(times, heads, t: float) -> float:
     """The value at time t of a least-squares line through the finite (time, value) pairs
     measured so far — here the head difference H [m] along a ramp (also used for the measured
@@ -387,7 +400,8 @@ def upward_seepage_onset(scene, device=None, progress=None, heave_threshold=None
     through h = p/(rho_w g) + y of the water particles in the column, more than 2 dx from its
     bottom and top (so the lag of the pore pressure behind the reservoirs does not enter). It
     scatters frame to frame (~0.1 at dx 5 mm), so the heave onset reads i off a line fitted
-    (:func:`fitted_head`) through the gradients of the frames from 0.3 s to the crossing. The
+    (:func:`fitted_head`) through the gradients of the frames from 0.3 s to the crossing, at
+    the crossing time interpolated between frames (:func:`crossing_time`). The
     run stops once the heave passes ``stop_factor`` x the threshold (or at the scene's end);
     the stress criterion is reported if it was met by then (nan otherwise)."""
     from .simulation import Simulation  # noqa: PLC0415
@@ -424,7 +438,8 @@ def upward_seepage_onset(scene, device=None, progress=None, heave_threshold=None
         if math.isnan(out.onset_by_heave) and out.heaves[-1] > thr:
             late = [j for j, tj in enumerate(out.times) if tj >= 0.3]
             if len(late) >= 2:
-                out.onset_by_heave = fitted_head([out.times[j] for j in late], [out.gradients[j] for j in late], t)
+                _, tc = crossing_time(out.times, out.heaves, thr)
+                out.onset_by_heave = fitted_head([out.times[j] for j in late], [out.gradients[j] for j in late], tc)
         if out.heaves[-1] > stop_factor * thr and not math.isnan(out.onset_by_heave):
             break
     return out

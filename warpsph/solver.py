@@ -15,7 +15,7 @@ Layer interactions (who sums over whom in each pass):
     pass              destination   sources
     ----------------  ------------  ------------------------------------------
     density / stress  each layer    its own layer, walls (ghost velocity)
-    porosity          walls, water  soil (n at wall particles, then n and grad n at water)
+    porosity          walls, water  soil (n at wall particles, then n at water)
     wall ghosts       walls         each layer, for its own ghost values (Adami 2012)
     momentum          each layer    its own layer, walls (its ghost values)
     coupling          soil          water, water's wall ghosts (buoyancy, implicit drag)
