@@ -205,3 +205,15 @@ def test_graph_asked_for_a_coupled_scene_needs_warp_120(monkeypatch, tmp_path, c
     assert main(["run", "submerged-soil", "--graph", "--out", str(tmp_path), "--t-end", "1e-4", "--quiet"]) == 2
     err = capsys.readouterr().err
     assert "warp >= 1.20" in err and "Traceback" not in err
+
+
+def test_graph_asked_for_a_coupled_scene_on_cuda_is_refused():
+    """On CUDA the captured coupled step is wrong (warp 1.20.1, H200: 500 captured steps differ
+    from direct launches by 77x the largest velocity), so graph=True there is an error naming
+    it; the CPU's replay (checked above) and graph unset are allowed."""
+    from warpsph.simulation import coupled_graph_refusal
+
+    assert "wrong on CUDA" in coupled_graph_refusal(True, True, (1, 20))
+    assert coupled_graph_refusal(True, False, (1, 20)) is None
+    assert coupled_graph_refusal(None, True, (1, 20)) is None
+    assert "warp >= 1.20" in coupled_graph_refusal(True, False, (1, 19))

@@ -146,8 +146,9 @@ def _cmd_critical_head(args) -> int:
     return 0
 
 
-GRAPH_HELP = ("capture the step once as a graph and replay it (on CUDA a CUDA graph); scenes with water and soil "
-              "need warp >= 1.20 for it (an error otherwise); default: captured on CUDA except such scenes")
+GRAPH_HELP = ("capture the step once as a graph and replay it (on CUDA a CUDA graph); for scenes with water and "
+              "soil an error on CUDA (their captured step is wrong there, benchmarks/NOTES.md) and with warp < 1.20; "
+              "default: captured on CUDA except such scenes")
 
 
 def _graph(args):

@@ -116,16 +116,36 @@ def _warp_version() -> tuple[int, int]:
     return major, minor
 
 
+def coupled_graph_refusal(graph, cuda: bool, version: tuple) -> str | None:
+    """Why graph=True cannot be honoured for a scene with water and soil (None if it can).
+
+    With warp 1.19 the captured coupled step (two HashGrid builds in one graph) diverged from
+    direct launches on CUDA from the first step. With warp 1.20.1 (H200, 2026-12-15,
+    benchmarks/probe_graph.py at 1.3e5 particles) it is still wrong: after 500 captured steps
+    the water's velocity differs from direct launches by 3.1 m/s (largest direct 0.04 m/s).
+    The CPU's recorded replay agrees with direct launches (tests/test_coupling.py)."""
+    if not graph:
+        return None
+    if version < (1, 20):
+        return (f"graph = True: a scene with water and soil is captured only with warp >= 1.20 (installed "
+                f"{'.'.join(map(str, version))}); leave graph unset (direct launches) or upgrade warp-lang")
+    if cuda:
+        return ("graph = True: the captured step of a scene with water and soil is wrong on CUDA (500 captured "
+                "steps differ from direct launches by 77x the largest velocity; benchmarks/NOTES.md); leave "
+                "graph unset (direct launches)")
+    return None
+
+
 class Simulation:
     """A scene made ready to run on one device.
 
     Args:
         scene: the validated scene.
         device: "cpu" (default), "cuda" or "cuda:N".
-        graph: capture the step as a graph and replay it (default: on for CUDA devices; off by
-            default for scenes with water and soil, whose captured step was wrong on CUDA with warp
-            1.19: benchmarks/NOTES.md; graph=True captures them with warp >= 1.20 and is a
-            ConfigError with an older warp). On the CPU a capture is recorded and replayed.
+        graph: capture the step as a graph and replay it (default: on for CUDA devices; off for
+            scenes with water and soil, whose captured step is wrong on CUDA with warp 1.19 and
+            1.20.1: benchmarks/NOTES.md; graph=True for them is a ConfigError on CUDA, and on the
+            CPU with warp < 1.20). On the CPU a capture is recorded and replayed.
     """
 
     def __init__(self, scene: Scene, device: str | None = None, graph: bool | None = None):
@@ -139,14 +159,11 @@ class Simulation:
         self._check_fixed_dt()
         self.use_graph = wp.get_device(self.device).is_cuda if graph is None else graph
         if self.solver.coupling is not None and self.use_graph:
-            # Known issue (benchmarks/NOTES.md): with warp 1.19 a captured coupled step (two HashGrid
-            # builds in one graph) diverges from direct launches on CUDA from the first step, while
-            # direct launches match the CPU. Coupled scenes launch directly unless graph=True is
-            # asked for explicitly with warp >= 1.20 (whose grid build is capture-safe).
-            if graph and _warp_version() < (1, 20):
-                raise ConfigError(f"graph = True: a scene with water and soil is captured only with warp >= 1.20 "
-                                  f"(installed {wp.__version__}); leave graph unset (direct launches) or "
-                                  "upgrade warp-lang")
+            # Known issue (coupled_graph_refusal): coupled scenes launch directly unless graph=True
+            # is asked for explicitly, and that is honoured only on the CPU with warp >= 1.20.
+            why = coupled_graph_refusal(graph, wp.get_device(self.device).is_cuda, _warp_version())
+            if why:
+                raise ConfigError(why)
             self.use_graph = bool(graph)
         self._graph = None
         self._resume = None  # a RunPoint after resume(): where run() continues
