@@ -12,8 +12,9 @@ benchmarks/RESULTS.md). The critical head is the head difference H = h_u - h_d
 first frame past onset, read off a least-squares line through the heads measured at
 the frames up to it (the per-frame head scatters by a few mm with the reservoirs'
 sloshing). The onset lags the head by the time the heave takes to grow: ramps of
-0.04 m/s (4 s for the built-in scenes) put it within 5 % of the reference for both
-sands at dx = 5 mm, 0.08 m/s +14 % (loose) and +21 % (dense) (benchmarks/RESULTS.md).
+0.04 m/s (4 s for the built-in scenes) put it at +6.6 % (loose) and +25.8 % (dense) of
+the reference at dx = 5 mm (benchmarks/RESULTS.md, session 4; before the pore-pressure
+fix of THEORY section 10: +3.1 / +4.4 %, and 0.08 m/s gave +14 / +21 %).
 """
 
 from __future__ import annotations
