@@ -19,6 +19,7 @@ import warp as wp
 
 import warpsph
 from warpsph.analysis import darcy_column_errors as measure
+from warpsph.config import rechecked
 from warpsph.simulation import Simulation
 
 
@@ -36,6 +37,7 @@ def main(argv=None):
         sc = warpsph.builtin_scene("darcy-reservoirs")
         sc.soil.permeability = k
         sc.solver.t_end = args.t_end
+        sc = rechecked(sc)  # e.g. a negative --k: an error naming soil.permeability and its range
         sim = Simulation(sc, args.device)
         t0 = time.perf_counter()
         series = []

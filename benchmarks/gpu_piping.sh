@@ -28,13 +28,13 @@ case ${1:-sweep} in
     # the device tool returns only a few files: pack the series into one
     tar czf "$OUT/sweep.tgz" -C "$OUT" sweep && rm -rf "$OUT/sweep" ;;
   fine)
-    # the 1.3e5-particle loose/dense pair side by side, captured as graphs if the probe agrees
-    G=""
-    if timeout 200 python3 benchmarks/probe_graph.py 0.00125 > "$OUT/probe.txt" 2>&1; then G="--graph"; fi
+    # the 1.3e5-particle loose/dense pair side by side, launched directly (a coupled scene's captured
+    # step is wrong on CUDA and --graph is refused for it: the probe is kept as the record)
+    timeout 200 python3 benchmarks/probe_graph.py 0.00125 > "$OUT/probe.txt" 2>&1
     cat "$OUT/probe.txt"
     for sc in loose dense; do
       timeout "$T" python3 benchmarks/piping_sweep.py hold sheet-pile-$sc --dx 0.00125 --t-end ${TEND:-2.0} \
-        --frames 40 $G --json "$OUT/fine_$sc.json" > "$OUT/fine_$sc.txt" 2>&1 &
+        --frames 40 --json "$OUT/fine_$sc.json" > "$OUT/fine_$sc.txt" 2>&1 &
     done
     wait
     tail -n 2 "$OUT"/fine_*.txt
@@ -42,13 +42,12 @@ case ${1:-sweep} in
   converge)
     # everything stops by END (seconds after the start; the device call's limit is 600 s)
     END=$(( $(date +%s) + ${BUDGET:-540} ))
-    G=""
-    if timeout 200 python3 benchmarks/probe_graph.py 0.00125 > "$OUT/probe.txt" 2>&1; then G="--graph"; fi
+    timeout 200 python3 benchmarks/probe_graph.py 0.00125 > "$OUT/probe.txt" 2>&1  # graph check, for the record
     cat "$OUT/probe.txt"
     left=$(( END - $(date +%s) - 15 ))
     if [ "$left" -lt 60 ]; then echo "converge: only ${left} s left after the probe; nothing run"; exit 1; fi
     K=${PERM:+--permeability $PERM}  # PERM=0.01: the soil's k [m/s] for every run (default: the scenes')
-    s() { local name=$1; shift; timeout "$left" python3 benchmarks/piping_sweep.py "$@" $G $K --json "$OUT/sweep/$name.json" > "$OUT/sweep/$name.txt" 2>&1 & }
+    s() { local name=$1; shift; timeout "$left" python3 benchmarks/piping_sweep.py "$@" $K --json "$OUT/sweep/$name.json" > "$OUT/sweep/$name.txt" 2>&1 & }
     for sc in loose dense; do
       if [ $sc = loose ]; then hr="--h-start 0.12 --h-end 0.28"; else hr="--h-start 0.14 --h-end 0.30"; fi
       s hold_1p25mm_$sc hold sheet-pile-$sc --dx 0.00125 --t-end 2 --frames 40

@@ -18,13 +18,12 @@ import argparse
 import json
 import math
 import time
-import tomllib
 
 import numpy as np
 import warp as wp
 
 import warpsph
-from warpsph.config import scene_from_dict, scene_to_toml
+from warpsph.config import rechecked
 from warpsph.piping import (PileGeometry, check_lattice, max_ramp_head, prism_base_head, prism_base_stress, prism_heave,
                             ramp_scene, reference_or_nan, with_head)
 from warpsph.reservoir import free_water_heads
@@ -61,7 +60,7 @@ def main(argv=None):
         sc.soil.stress_diffusion = args.stress_diffusion
     if args.permeability is not None:
         sc.soil.permeability = args.permeability
-    sc = scene_from_dict(tomllib.loads(scene_to_toml(sc)))  # the overrides checked by name and range
+    sc = rechecked(sc)  # the overrides checked by name and range
     check_lattice(sc)
     ref = reference_or_nan(sc)  # nan without scipy: pass --h-start/--h-end
     if args.mode == "ramp":

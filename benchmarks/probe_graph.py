@@ -4,8 +4,8 @@
 
 Prints the warp version, ms per step both ways (synchronised, after a warm-up) and how far
 the captured run's water and soil fields are from the direct run's after the same steps
-(``Simulation`` turns capture off for coupled scenes; here it is forced on to test whether the
-two-grid capture problem of benchmarks/NOTES.md is still there).
+(``Simulation`` refuses capture for coupled scenes on CUDA, ``coupled_graph_refusal``; here it
+is forced on to test whether the capture problem of benchmarks/NOTES.md is still there).
 """
 import sys
 import time

@@ -13,7 +13,8 @@ import time
 import warp as wp
 
 import warpsph
-from warpsph.piping import crossing_time, fitted_head, upward_seepage_onset
+from warpsph.config import rechecked
+from warpsph.piping import heave_onset_gradient, upward_seepage_onset
 from warpsph.solver import InstabilityError
 
 
@@ -35,6 +36,7 @@ def main(argv=None):
         sc.solver.dx = args.dx
         sc.soil.void_ratio = e
         sc.solver.t_end = sc.reservoir.ramp_time = args.ramp
+        sc = rechecked(sc)  # --dx, --void-ratios, --ramp checked by name and range
         t0 = time.perf_counter()
         series = dict(t=[], i=[], sigma=[], heave=[])
 
@@ -52,10 +54,8 @@ def main(argv=None):
             status = f"InstabilityError: {exc}"
             i_c = (sc.soil.specific_gravity - 1.0) / (1.0 + e)
             print(status, flush=True)
-        t, h = series["t"], series["heave"]
-        k, tc = crossing_time(t, h, args.heave)  # the library's rule, kept here for runs that stop early
-        late = [j for j in range(len(t)) if t[j] >= 0.3 and j <= k]
-        i_heave = fitted_head([t[j] for j in late], [series["i"][j] for j in late], tc) if k >= 0 and late else float("nan")
+        # the library's rule on the series kept by `show`, also for a run stopped by the guard
+        tc, i_heave = heave_onset_gradient(series["t"], series["i"], series["heave"], args.heave)
         print(f"e {e}: heave > {args.heave * 1e3:g} mm at t = {tc:.3f} s, "
               f"i = {i_heave:.4g} (fitted; i_c = {i_c:.4g}, error {i_heave / i_c - 1:+.1%})", flush=True)
         rows.append(dict(e=e, dx=args.dx, ramp=args.ramp, onset=onset, onset_by_heave=i_heave, i_c=i_c, status=status,

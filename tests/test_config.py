@@ -383,3 +383,15 @@ def test_repeated_polyline_vertex():
     d["wall"].append({"kind": "polyline", "points": [[0.0, 0.1], [0.0, 0.1], [0.5, 0.05]]})
     with pytest.raises(ConfigError, match=r"points\[1\].*repeats"):
         scene_from_dict(d)
+
+
+def test_rechecked_names_a_field_set_in_python():
+    """Fields set in Python after loading (benchmark overrides) are checked like a scene file's."""
+    from warpsph.config import rechecked
+
+    sc = builtin_scene("darcy-reservoirs")
+    sc.soil.permeability = -1.0
+    with pytest.raises(ConfigError, match=r"soil.permeability = -1.0 .*must be > 0"):
+        rechecked(sc)
+    sc.soil.permeability = 1e-4
+    assert rechecked(sc).soil.permeability == 1e-4

@@ -30,8 +30,9 @@ def test_momentum_of_both_layers_is_conserved(device):
     soil band (so both the drag and the pore-pressure force at the band's faces act).
     The drag is a pair force, equal and opposite, and the buoyancy on the soil is the
     exact reaction of the water's p grad n term (a sum over water-water-soil triples,
-    THEORY section 10), so the total momentum of both layers stays constant to float32 round-off (measured 3e-7 of the initial
-    momentum after 200 steps, in which a quarter of it passes to the soil)."""
+    THEORY section 10), so the total momentum of both layers stays constant to float32
+    round-off (measured 3e-7 of the initial momentum after 200 steps, in which a quarter
+    of it passes to the soil)."""
     L, H, dx = 0.1, 0.08, 0.005
     b = ModelBuilder(2, dx, (0, 0), (L, H), gravity=(0.0, 0.0), periodic=[True, True])
     b.add_water(MaterialWater(sound_speed=10.0, density_diffusion=0.1, artificial_viscosity=0.05))
@@ -71,17 +72,18 @@ def test_darcy_flux_at_one_time_step(device, k):
 
 
 @pytest.mark.parametrize("k", [1e-4, pytest.param(1e-3, marks=pytest.mark.xfail(
-    strict=True, reason="flux 7.9 % low, gradient inside the column 12 % below dh/L (RESULTS.md, session 4)"))])
+    strict=True, reason="flux 7.4 % low, gradient inside the column 12.5 % below dh/L (RESULTS.md, session 4)"))])
 def test_darcy_column_between_reservoirs(device, k):
     """Case 8 (head-driven form, scene darcy-reservoirs): water rises through a rigid
     column between two head-held reservoirs (H ramped to 0.025 m over 0.2 s, L = 0.05 m).
     At k = 1e-4 m/s the pore pressure settles in ~0.5 L^2/c_v = 0.09 s. Averaged over
     t = 0.5-0.8 s, against the case's 5 %: the Darcy flux in the column against k dh/L
     (dh the head drop from the free water below the column to that above it; measured
-    -1.5 %), the head gradient inside the column against dh/L (a linear head from
-    reservoir to reservoir; measured -3.7 %), and the flux against k times that
-    gradient (local Darcy law; +2.3 %); the head's RMS departure from its own line
-    < 2 % of dh (0.6 %). At k = 1e-3 the flux is 7.9 % low (strict xfail)."""
+    -2.2 %), the head gradient inside the column against dh/L (a linear head from
+    reservoir to reservoir; measured -3.6 %), and the flux against k times that
+    gradient (local Darcy law; +1.4 %); the head's RMS departure from its own line
+    < 2 % of dh (0.76 %). At k = 1e-3 the same averages give -7.4 / -12.5 / +5.8 %
+    (strict xfail)."""
     sc = warpsph.builtin_scene("darcy-reservoirs")
     sc.soil.permeability = k
     sc.solver.t_end = 0.8

@@ -144,3 +144,33 @@ def test_crossing_time_interpolates_between_frames():
     assert crossing_time(t, [3.0, 4.0, 5.0, 6.0], 2.0) == (0, 0.0)
     k, tc = crossing_time(t, [0.0, 0.0, 0.0, 0.0], 2.0)
     assert k == -1 and tc != tc
+
+
+def test_heave_onset_gradient_reads_the_line_at_the_crossing():
+    """Upward seepage's onset: the heave passes the threshold between two frames; i is read
+    off the line through the scattered gradients (s.d. 0.1, as measured at dx 5 mm) at the
+    interpolated crossing time. On i = 0.375 t (a 4 s ramp to 1.5) with the heave crossing
+    0.5 mm at t = 2.62 s, the reading is within three standard errors of the line's value
+    there (~2 sigma/sqrt(n) for n frames from 0.3 s on), where one frame may be 0.3 off."""
+    from warpsph.piping import heave_onset_gradient
+
+    rng = np.random.default_rng(3)
+    t = np.arange(1, 41) * 0.1
+    i = 0.375 * t + rng.normal(0.0, 0.1, t.size)
+    heave = np.where(t < 2.5, 0.0, 5e-4 * (t - 2.5) / 0.12)  # linear past 2.5 s: 0.5 mm at t = 2.62 s
+    tc, ih = heave_onset_gradient(t, i, heave, 5e-4)
+    assert tc == pytest.approx(2.62, abs=1e-9)  # exact: the heave is linear between the bracketing frames
+    n = int(((t >= 0.3) & (t <= 2.7)).sum())
+    assert abs(ih - 0.375 * 2.62) < 3 * 2 * 0.1 / np.sqrt(n)
+    assert all(v != v for v in heave_onset_gradient(t, i, np.zeros_like(t), 5e-4))  # never crossed: nan
+
+
+@pytest.mark.parametrize("kw,match", [(dict(heave_threshold=0.0), "heave_threshold"),
+                                      (dict(heave_threshold=-1e-3), "heave_threshold"),
+                                      (dict(stop_factor=0.5), "stop_factor")])
+def test_upward_seepage_onset_rejects_bad_criteria(kw, match):
+    """A threshold that is not positive, or a stop before the onset, is an error before any run."""
+    from warpsph.piping import upward_seepage_onset
+
+    with pytest.raises(warpsph.params.ConfigError, match=match):
+        upward_seepage_onset(warpsph.builtin_scene("upward-seepage"), "cpu", **kw)

@@ -372,3 +372,9 @@ def load_scene(path_or_text: str, is_text: bool = False) -> Scene:
 def scene_to_toml(scene: Scene) -> str:
     """The scene as a commented TOML document that :func:`load_scene` reads back."""
     return to_toml(scene)
+
+
+def rechecked(scene: Scene) -> Scene:
+    """The scene validated again after its fields were set in Python (a ConfigError names a
+    bad field and its allowed range, as for a scene file)."""
+    return load_scene(scene_to_toml(scene), is_text=True)

@@ -94,10 +94,10 @@ class Model:
 
     def state(self) -> "State":
         """A fresh State holding the initial particle data."""
+        phases = {m.phase for m in self.layers.values()}
+        coupled = PHASE_WATER in phases and PHASE_SOIL in phases  # only then the water keeps pore_grad
         layers = {}
         for name, lm in self.layers.items():
-            phases = {m.phase for m in self.layers.values()}
-            coupled = PHASE_WATER in phases and PHASE_SOIL in phases
             layers[name] = LayerState.create(lm, self.walls_of(name).count, self.device, coupled)
         return State(layers=layers, device=self.device)
 

@@ -194,6 +194,19 @@ def crossing_time(times, values, threshold: float) -> tuple[int, float]:
     return -1, math.nan
 
 
+def heave_onset_gradient(times, gradients, heaves, threshold: float, t_min: float = 0.3
+                         ) -> tuple[float, float]:
+    """Onset of heave on a ramp of the gradient: (t_c, i) with t_c the time the heave passes
+    ``threshold`` (:func:`crossing_time`) and i the gradient there, read off a least-squares
+    line (:func:`fitted_head`) through the measured gradients of the frames from ``t_min``
+    to the crossing frame (they scatter frame to frame); (nan, nan) if never crossed."""
+    k, tc = crossing_time(times, heaves, threshold)
+    late = [j for j in range(len(times)) if times[j] >= t_min and j <= k]
+    if k < 0 or not late:
+        return math.nan, math.nan
+    return tc, fitted_head([times[j] for j in late], [gradients[j] for j in late], tc)
+
+
 def fitted_head(times, heads, t: float) -> float:
     """The value at time t of a least-squares line through the finite (time, value) pairs
     measured so far — here the head difference H [m] along a ramp (also used for the measured
@@ -400,9 +413,9 @@ def upward_seepage_onset(scene, device=None, progress=None, heave_threshold=None
     The gradient is measured in the pore water itself: i = -dh/dy from a least-squares line
     through h = p/(rho_w g) + y of the water particles in the column, more than 2 dx from its
     bottom and top (so the lag of the pore pressure behind the reservoirs does not enter). It
-    scatters frame to frame (~0.1 at dx 5 mm), so the heave onset reads i off a line fitted
-    (:func:`fitted_head`) through the gradients of the frames from 0.3 s to the crossing, at
-    the crossing time interpolated between frames (:func:`crossing_time`). The
+    scatters frame to frame (~0.1 at dx 5 mm), so the heave onset reads i off a line through
+    the gradients of the frames from 0.3 s to the crossing, at the crossing time interpolated
+    between frames (:func:`heave_onset_gradient`). The
     run stops once the heave passes ``stop_factor`` x the threshold (or at the scene's end);
     the stress criterion is reported if it was met by then (nan otherwise)."""
     from .simulation import Simulation  # noqa: PLC0415
@@ -410,6 +423,11 @@ def upward_seepage_onset(scene, device=None, progress=None, heave_threshold=None
     soil = [b for b in scene.block if b.layer == "soil"][0]
     dx = scene.solver.dx
     thr = 0.005 * (soil.hi[1] - soil.lo[1]) if heave_threshold is None else float(heave_threshold)
+    if not thr > 0.0:
+        raise ConfigError(f"heave_threshold = {heave_threshold!r} [m]: must be > 0")
+    if not stop_factor >= 1.0:
+        raise ConfigError(f"stop_factor = {stop_factor!r}: must be >= 1 (the run stops past stop_factor x "
+                          "the threshold)")
     sim = Simulation(scene, device)
     out = UpwardSeepageResult([], [], [], [], math.nan,
                               (scene.soil.specific_gravity - 1.0) / (1.0 + scene.soil.void_ratio),
@@ -437,10 +455,7 @@ def upward_seepage_onset(scene, device=None, progress=None, heave_threshold=None
             s0, s1 = out.mean_stress[-2], out.mean_stress[-1]
             out.onset_gradient = i0 + (i1 - i0) * (0.0 - s0) / (s1 - s0)
         if math.isnan(out.onset_by_heave) and out.heaves[-1] > thr:
-            late = [j for j, tj in enumerate(out.times) if tj >= 0.3]
-            if len(late) >= 2:
-                _, tc = crossing_time(out.times, out.heaves, thr)
-                out.onset_by_heave = fitted_head([out.times[j] for j in late], [out.gradients[j] for j in late], tc)
+            out.onset_by_heave = heave_onset_gradient(out.times, out.gradients, out.heaves, thr)[1]
         if out.heaves[-1] > stop_factor * thr and not math.isnan(out.onset_by_heave):
             break
     return out
