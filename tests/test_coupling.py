@@ -25,17 +25,21 @@ def _momentum(model, state):
     return pw, ps, scale
 
 
-def test_momentum_of_both_layers_is_conserved(device):
+@pytest.mark.parametrize("grad_p", ["symmetric", "difference"])
+def test_momentum_of_both_layers_is_conserved(device, grad_p):
     """A periodic box without gravity or walls: water streams through a free elastic
     soil band (so both the drag and the pore-pressure force at the band's faces act).
     The drag is a pair force, equal and opposite, and the buoyancy on the soil is the
     exact reaction of the water's p grad n term (a sum over water-water-soil triples,
     THEORY section 10), so the total momentum of both layers stays constant to float32
     round-off (measured 3e-7 of the initial momentum after 200 steps, in which a quarter
-    of it passes to the soil)."""
+    of it passes to the soil). With the difference form of the pore-pressure gradient
+    the soil takes the reaction of the water's added 2 p E term, so the same holds."""
     L, H, dx = 0.1, 0.08, 0.005
     b = ModelBuilder(2, dx, (0, 0), (L, H), gravity=(0.0, 0.0), periodic=[True, True])
-    b.add_water(MaterialWater(sound_speed=10.0, density_diffusion=0.1, artificial_viscosity=0.05))
+    b.add_water(MaterialWater(sound_speed=10.0, density_diffusion=0.1, artificial_viscosity=0.05,
+                              pore_pressure_gradient=grad_p, diffusion_correction="renormalized"
+                              if grad_p == "difference" else "hydrostatic"))
     b.add_soil(MaterialSoil(youngs_modulus=1e5, void_ratio=0.6, permeability=1e-3, law="elastic"))
     b.add_block("water", (0, 0), (L, H), pressure="zero", velocity=(0.05, 0.02))
     b.add_block("soil", (0, 0.02), (L, 0.05), pressure="zero")
@@ -71,9 +75,8 @@ def test_darcy_flux_at_one_time_step(device, k):
     np.testing.assert_allclose(f["porosity"], sc.soil.porosity, rtol=2e-3)
 
 
-@pytest.mark.parametrize("k", [1e-4, pytest.param(1e-3, marks=pytest.mark.xfail(
-    strict=True, reason="flux 7.4 % low, gradient inside the column 12.5 % below dh/L (RESULTS.md, session 4)"))])
-def test_darcy_column_between_reservoirs(device, k):
+@pytest.mark.parametrize("k, seepage_options", [(1e-4, False), (1e-3, True)])
+def test_darcy_column_between_reservoirs(device, k, seepage_options):
     """Case 8 (head-driven form, scene darcy-reservoirs): water rises through a rigid
     column between two head-held reservoirs (H ramped to 0.025 m over 0.2 s, L = 0.05 m).
     At k = 1e-4 m/s the pore pressure settles in ~0.5 L^2/c_v = 0.09 s. Averaged over
@@ -82,10 +85,18 @@ def test_darcy_column_between_reservoirs(device, k):
     -2.2 %), the head gradient inside the column against dh/L (a linear head from
     reservoir to reservoir; measured -3.6 %), and the flux against k times that
     gradient (local Darcy law; +1.4 %); the head's RMS departure from its own line
-    < 2 % of dh (0.76 %). At k = 1e-3 the same averages give -7.4 / -12.5 / +5.8 %
-    (strict xfail)."""
+    < 2 % of dh (0.76 %). At k = 1e-3 the scene's defaults give -7.4 / -12.5 / +5.8 %
+    (benchmarks/NOTES.md, sessions 4-6): the symmetric pressure sum's 2 p E error at the
+    column's faces (p the full pore pressure) and the hydrostatic diffusion correction's
+    spurious flux n delta h grad p/c0. With the seepage options (renormalized diffusion
+    correction, difference form of the pore-pressure gradient in soil; THEORY section 10)
+    k = 1e-3 gives +3.0 / +1.7 / +1.3 % (0.6 and 0.8 s); the same options at k = 1e-4
+    give +19 % (NOTES.md), so they are not yet the default."""
     sc = warpsph.builtin_scene("darcy-reservoirs")
     sc.soil.permeability = k
+    if seepage_options:
+        sc.water.diffusion_correction = "renormalized"
+        sc.water.pore_pressure_gradient = "difference"
     sc.solver.t_end = 0.8
     sim = Simulation(sc, device)
     ms = []
@@ -98,6 +109,30 @@ def test_darcy_column_between_reservoirs(device, k):
     assert abs(m["i_col"] / m["i_total"] - 1.0) < 0.05, m
     assert abs(m["q"] / (k * m["i_col"]) - 1.0) < 0.05, m
     assert m["head_nonlinearity"] < 0.02, m
+
+
+def test_renormalized_density_gradient_is_exact_for_a_linear_field():
+    """water_density_gradient (the renormalized diffusion correction, Antuono et al. 2010)
+    returns the gradient of a linear intrinsic density exactly, at the free surface, the
+    soil's surface and next to the walls alike (the moment matrix makes up for the
+    truncated support): float32 round-off of rho ~ 1000 over dx gives ~1e-4 of it. The raw
+    kernel sum (no moment matrix) is off by 44 % (median; 72 % at most) at the free surface."""
+    sc = warpsph.builtin_scene("submerged-soil")
+    sc.water.diffusion_correction = "renormalized"
+    sim = Simulation(sc, "cpu", graph=False)
+    sim._one_step()
+    lay = [s for s in sim.solver.layers if s.name == "water"][0]
+    b = sim.state.layers["water"]
+    x = b.particle_position.numpy()
+    n = b.particle_porosity.numpy()
+    grad = np.array([300.0, -500.0, 0.0])  # kg/m^4
+    b.particle_density.assign((n * (1000.0 + x @ grad)).astype(np.float32))
+    lay.density_rate(sim.state)
+    g = b.density_grad.numpy()
+    err = np.linalg.norm(g - grad, axis=1) / np.linalg.norm(grad)
+    top = x[:, 1] > x[:, 1].max() - 0.5 * sc.solver.dx
+    assert top.sum() > 10
+    assert err.max() < 2e-3, (err.max(), x[np.argmax(err)])
 
 
 def test_submerged_soil_at_rest(device):

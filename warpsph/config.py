@@ -82,6 +82,16 @@ class MaterialWater:
     viscosity: float = param(1.0e-6, doc="kinematic viscosity nu", unit="m^2/s", ge=0.0)
     artificial_viscosity: float = param(0.0, doc="Monaghan alpha", ge=0.0, le=1.0)
     density_diffusion: float = param(0.0, doc="delta-SPH coefficient delta (0.1 typical)", ge=0.0, le=1.0)
+    diffusion_correction: str = param("hydrostatic", doc="linear part of the density the diffusion leaves "
+                                      "alone: hydrostatic (rho0 g/c0^2, Fourtakas et al. 2019) or renormalized "
+                                      "(the local gradient, Antuono et al. 2010; one more pass; for seepage, "
+                                      "whose pore pressure is not hydrostatic)",
+                                      choices=("hydrostatic", "renormalized"))
+    pore_pressure_gradient: str = param("symmetric", doc="pressure gradient of pore water in soil: symmetric "
+                                        "(the SPH pair sum) or difference (renormalised difference form, exact "
+                                        "for a linear pressure on any particle arrangement; the soil takes its "
+                                        "reaction, so momentum is still conserved; docs/THEORY.md section 10)",
+                                        choices=("symmetric", "difference"))
 
 
 @dataclass(kw_only=True)

@@ -17,6 +17,12 @@ from .smoothing import cubic_f, cubic_w
 wp.set_module_options({"enable_backward": False})
 
 
+DIFFERENCE_RAMP = wp.constant(20.0)
+"""With MaterialWater.pore_pressure_gradient = "difference", pore water takes the renormalised
+difference form of the pressure gradient where its solid fraction 1 - n >= 1/DIFFERENCE_RAMP
+(5 %), blended linearly to the symmetric form of free water (water_momentum)."""
+
+
 @wp.struct
 class WaterParams:
     """Water constants passed to every water kernel (host-precomputed)."""
@@ -34,6 +40,7 @@ class WaterParams:
     h_factor: float  # h = h_factor (m/rho)^(1/d)
     h_max: float  # cap on h (grid radius / 2)
     variable_h: int  # 1: update h from mass and density
+    difference_form: int  # 1: pore water takes the difference form of grad p in soil (water_momentum)
 
 
 @wp.func
@@ -113,6 +120,59 @@ def smoothing_length(space: Space, wat: WaterParams, m: float, rho: float) -> fl
 
 
 @wp.kernel
+def water_density_gradient(
+    space: Space,
+    plates: Plates,
+    wat: WaterParams,
+    grid: wp.uint64,
+    x: wp.array(dtype=wp.vec3),
+    rho: wp.array(dtype=float),
+    h: wp.array(dtype=float),
+    mass: wp.array(dtype=float),
+    poro: wp.array(dtype=float),
+    grad_out: wp.array(dtype=wp.vec3),
+):
+    """Renormalised gradient of the intrinsic density rho* = rho/n over water pairs
+    (Antuono et al. 2010, Comput. Phys. Commun. 181, 532; Randles & Libersky 1996):
+
+        G_a = M_a^-1 sum_b V_b (rho*_b - rho*_a) grad_a W_ab,  M_a = sum_b V_b x_ba (x) grad_a W_ab,
+
+    exact for a linear field whatever the kernel's truncation (free surface, walls,
+    plates). The density diffusion of water_continuity subtracts the linear part
+    (G_a + G_b)/2 . x_ab, so a seepage pressure gradient is not diffused into a
+    spurious mass flux. Where M_a is near singular (|det| < 0.05: a splash, a
+    particle alone) G_a falls back to the hydrostatic rho0 g/c0^2."""
+    tid = wp.tid()
+    i = wp.hash_grid_point_id(grid, tid)
+    xi = x[i]
+    hi = h[i]
+    rsi = rho[i] / poro[i]
+    mom = wp.mat33(0.0)
+    g = wp.vec3(0.0)
+    for img in range(space.image_count):
+        shift = image_shift(space, xi, img)
+        if not image_valid(shift):
+            continue
+        q = xi + shift
+        for j in wp.hash_grid_query(grid, q, space.radius):
+            d = q - x[j]
+            r2 = wp.dot(d, d)
+            hab = 0.5 * (hi + h[j])
+            if r2 <= 0.0 or not pair_in_reach(plates, q, x[j], r2, hab):
+                continue
+            fv = cubic_f(wp.sqrt(r2), hab, space.norm, space.dim) * mass[j] / rho[j]
+            mom -= fv * wp.outer(d, d)
+            g += (fv * (rho[j] / poro[j] - rsi)) * d
+    if space.dim == 2:
+        mom[2, 2] = 1.0
+    hyd = (wat.rho0 / (wat.c0 * wat.c0)) * wat.gravity
+    if wp.abs(wp.determinant(mom)) < 0.05:
+        grad_out[i] = hyd
+    else:
+        grad_out[i] = wp.inverse(mom) * g
+
+
+@wp.kernel
 def water_continuity(
     space: Space,
     plates: Plates,
@@ -125,6 +185,7 @@ def water_continuity(
     h: wp.array(dtype=float),
     mass: wp.array(dtype=float),
     poro: wp.array(dtype=float),
+    rho_grad: wp.array(dtype=wp.vec3),
     drho_out: wp.array(dtype=float),
 ):
     """Rate of the apparent density rho = n rho_w by continuity (paper eq. 4) at
@@ -135,9 +196,15 @@ def water_continuity(
     (m_w = n_w rho0 V_w, u_w the prescribed wall velocity), plus the delta-SPH
     diffusion of Molteni & Colagrossi (2009) over water pairs, acting on the
     intrinsic density rho* = rho/n (so that the jump of rho at a soil surface is
-    not smoothed away), with the hydrostatic difference removed (Fourtakas et al. 2019):
+    not smoothed away), with the linear part of rho* removed:
 
-        + n_a delta h_ab c0 sum_b 2 [(rho*_a - rho*_b) - rho0 g.x_ab/c0^2] x_ab.grad_a W_ab/(r^2+eta^2) m_b/rho_b
+        + n_a delta h_ab c0 sum_b 2 [(rho*_a - rho*_b) - G_ab.x_ab] x_ab.grad_a W_ab/(r^2+eta^2) m_b/rho_b
+
+    G_ab = rho0 g/c0^2, the hydrostatic gradient (Fourtakas et al. 2019), or, when
+    rho_grad is given (scenes with soil), (G_a + G_b)/2 from water_density_gradient
+    (Antuono et al. 2010): in seepage the pore pressure is not hydrostatic, and the
+    hydrostatic form diffuses its gradient into a mass flux n delta h/c0 grad p that
+    runs beside the Darcy flux (docs/THEORY.md section 10).
     """
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
@@ -148,7 +215,11 @@ def water_continuity(
     ni = poro[i]
     rsi = rhoi / ni
     diff = wat.delta * wat.c0
-    hyd = wat.rho0 / (wat.c0 * wat.c0)
+    hyd = (wat.rho0 / (wat.c0 * wat.c0)) * wat.gravity
+    renorm = rho_grad.shape[0] > 0
+    gi = hyd
+    if renorm:
+        gi = rho_grad[i]
     dr = float(0.0)
     for img in range(space.image_count):
         shift = image_shift(space, xi, img)
@@ -167,7 +238,10 @@ def water_continuity(
             if diff > 0.0:
                 rhoj = rho[j]
                 xgw = r2 * f / (r2 + 0.01 * hab * hab)
-                dr += ni * diff * hab * 2.0 * ((rsi - rhoj / poro[j]) - hyd * wp.dot(wat.gravity, d)) * xgw * mj / rhoj
+                gab = hyd
+                if renorm:
+                    gab = 0.5 * (gi + rho_grad[j])
+                dr += ni * diff * hab * 2.0 * ((rsi - rhoj / poro[j]) - wp.dot(gab, d)) * xgw * mj / rhoj
         if walls_near(walls, q):
             for w in wp.hash_grid_query(walls.grid, q, space.radius):
                 d = q - walls.position[w]
@@ -364,11 +438,30 @@ def water_momentum(
     porosity gradient sampled at the water particles, the one the symmetric sum
     holds, so that the two cancel exactly and leave -n_a sum_b V_b (p_a + p_b)
     grad_a W_ab: no force proportional to p where n jumps. Its reaction acts on
-    the soil through
+    the soil through pore_grad_out_a = G^p_a = sum_b V_b (p_a + p_b) grad_a W_ab
+    (kernels_coupling.soil_coupling).
 
-      pore_grad_out_a = G^p_a = sum_b V_b (p_a + p_b) grad_a W_ab   (~ grad p)
+    Option (pore_pressure_gradient = "difference", difference_form = 1): in soil the
+    symmetric sum equals the consistent gradient only on a regular lattice; it also
+    holds 2 p_a E_a, E_a = sum_b V_b grad_a W_ab. In free water that force keeps the
+    particles ordered; in soil the drag pins the water to the skeleton, so as water
+    seeps through the porosity change at a soil surface E_a grows, and 2 p_a E_a (p
+    the full hydrostatic pore pressure) acts as a head drop at the faces (Darcy
+    column at k = 1e-3: 20 % of the head after 1 s). With the option the water in
+    soil takes the renormalised difference form (Randles & Libersky 1996)
 
-    (kernels_coupling.soil_coupling). Wall neighbours use the ghost values
+      G^c_a = M_a^-1 sum_b V_b (p_b - p_a) grad_a W_ab,   M_a = sum_b V_b x_ba (x) grad_a W_ab
+
+    (water and walls, p_w = P_w/n_w; the plain difference form if |det M_a| < 0.05),
+    exact for a linear p on any arrangement: the pressure part A^p_a of the sum above
+    (with p_a G^n_a) is replaced by -n_a G^c_a/rho_a with weight
+    s_a = min(1, DIFFERENCE_RAMP (1 - n_a)) (1 where the solid fraction is 5 % or more,
+    0 in free water, whose free surface keeps the symmetric form). The change
+    D_a = s_a (-n_a G^c_a/rho_a - A^p_a) is a force m_a D_a on the water that the soil
+    takes back, spread over the soil around a by v_s W_as/(1 - n_a), so that momentum
+    stays exact: pore_grad_out_a = G^p_a + rho_a D_a/(1 - n_a).
+
+    Wall neighbours use the ghost values
     (apparent pressure P_w = n_w p_w and density, mirrored velocity, porosity
     n_w, m_w = rho_w V_w). Pairs separated by a plate do not interact. In a
     scene without soil (pore_grad_out of length 0) neither is computed: n = 1, G^n = 0.
@@ -386,6 +479,10 @@ def water_momentum(
     gn = wp.vec3(0.0)  # G^n: porosity gradient sampled at the water particles
     gp = wp.vec3(0.0)  # G^p: pore-pressure gradient, for the soil's buoyancy
     coupled = pore_grad_out.shape[0] > 0
+    corr = coupled and wat.difference_form != 0 and ni < 1.0
+    mom = wp.mat33(0.0)  # moment matrix sum_b V_b x_ba (x) grad_a W_ab (corrected difference form)
+    gd = wp.vec3(0.0)  # sum_b V_b (p_b - p_a) grad_a W_ab
+    ap = wp.vec3(0.0)  # the symmetric sum's pressure part
     for img in range(space.image_count):
         shift = image_shift(space, xi, img)
         if not image_valid(shift):
@@ -415,6 +512,10 @@ def water_momentum(
                 vol = m / rhoj
                 gn += (vol * (poro[j] - ni)) * gw
                 gp += (vol * (pi + p[j])) * gw
+                if corr:
+                    mom -= (vol * f) * wp.outer(d, d)
+                    gd += (vol * (p[j] - pi)) * gw
+                    ap += (-m * (pri + poro[j] * p[j] / (rhoj * rhoj))) * gw
         if walls_near(walls, q):
             for w in wp.hash_grid_query(walls.grid, q, space.radius):
                 d = q - walls.position[w]
@@ -440,7 +541,21 @@ def water_momentum(
                     nw = walls.porosity[w]
                     gn += (walls.volume * (nw - ni)) * gw
                     gp += (walls.volume * (pi + walls.pressure[w] / nw)) * gw
-    acc_out[i] = a + (pi / rhoi) * gn + wat.gravity
+                    if corr:
+                        mom -= (walls.volume * f) * wp.outer(d, d)
+                        gd += (walls.volume * (walls.pressure[w] / nw - pi)) * gw
+                        ap += (-mw * (pri + walls.pressure[w] / (rhow * rhow))) * gw
+    a += (pi / rhoi) * gn + wat.gravity
+    if corr:
+        if space.dim == 2:
+            mom[2, 2] = 1.0
+        gc = gd
+        if wp.abs(wp.determinant(mom)) > 0.05:
+            gc = wp.inverse(mom) * gd
+        delta = wp.min(1.0, DIFFERENCE_RAMP * (1.0 - ni)) * ((-ni / rhoi) * gc - (ap + (pi / rhoi) * gn))
+        a += delta
+        gp += delta * (rhoi / (1.0 - ni))
+    acc_out[i] = a
     if coupled:
         pore_grad_out[i] = gp
 

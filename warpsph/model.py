@@ -98,7 +98,8 @@ class Model:
         coupled = PHASE_WATER in phases and PHASE_SOIL in phases  # only then the water keeps pore_grad
         layers = {}
         for name, lm in self.layers.items():
-            layers[name] = LayerState.create(lm, self.walls_of(name).count, self.device, coupled)
+            layers[name] = LayerState.create(lm, self.walls_of(name).count, self.device, coupled,
+                                             renormalized_diffusion(lm.material, coupled))
         return State(layers=layers, device=self.device)
 
 
@@ -133,12 +134,15 @@ class LayerState:
     particle_porosity: wp.array = None  # n at the particle (kernels_coupling.water_porosity)
     pore_grad: wp.array = None  # G^p ~ grad p [Pa/m], for the soil's buoyancy (coupled scenes; else empty;
     # written and read within a step, so neither reordered nor checkpointed: checkpoint.SCRATCH)
+    density_grad: wp.array = None  # renormalised grad rho* for the density diffusion (scratch like pore_grad;
+    # empty unless renormalized_diffusion)
     wall_porosity: wp.array = None  # n at each wall particle
     # soil only: the drag acceleration from water (coupled scenes)
     particle_drag: wp.array = None
 
     @staticmethod
-    def create(lm: LayerModel, wall_count: int, device, coupled: bool = False) -> "LayerState":
+    def create(lm: LayerModel, wall_count: int, device, coupled: bool = False,
+               renorm: bool = False) -> "LayerState":
         n = lm.count
         soil = lm.phase == PHASE_SOIL
         mat = lambda m: wp.zeros(m, dtype=wp.mat33, device=device) if soil else None
@@ -167,6 +171,7 @@ class LayerState:
             particle_mass=None if soil else wp.full(n, lm.particle_mass, dtype=float, device=device),
             particle_porosity=None if soil else wp.ones(n, dtype=float, device=device),
             pore_grad=None if soil else wp.zeros(n if coupled else 0, dtype=wp.vec3, device=device),
+            density_grad=None if soil else wp.zeros(n if renorm else 0, dtype=wp.vec3, device=device),
             wall_porosity=None if soil else wp.ones(wall_count, dtype=float, device=device),
             particle_drag=wp.zeros(n, dtype=wp.vec3, device=device) if soil else None,
         )
@@ -174,6 +179,14 @@ class LayerState:
     def arrays(self) -> dict[str, wp.array]:
         """The per-particle arrays (those a reorder permutes)."""
         return {k: v for k, v in self.__dict__.items() if k.startswith("particle_") and v is not None}
+
+
+def renormalized_diffusion(material, coupled: bool) -> bool:
+    """Whether a fluid layer's density diffusion removes the renormalised linear part of
+    rho* (kernels_water.water_density_gradient) instead of the hydrostatic one
+    (``diffusion_correction = "renormalized"`` and diffusion on; never for air)."""
+    return (getattr(material, "diffusion_correction", "hydrostatic") == "renormalized"
+            and getattr(material, "density_diffusion", 0.0) > 0.0)
 
 
 def _initial_stress(lm: LayerModel, device) -> wp.array:

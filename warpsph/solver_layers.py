@@ -125,6 +125,7 @@ class WaterLayerSolver(LayerSolver):
         p.h_factor = model.h_factor
         p.h_max = VARIABLE_H_LIMIT * h0
         p.variable_h = int(config.variable_h)
+        p.difference_form = int(getattr(mat, "pore_pressure_gradient", "symmetric") == "difference")
         self.params = p
 
     def time_step_limits(self) -> list[float]:
@@ -148,13 +149,19 @@ class WaterLayerSolver(LayerSolver):
         self.density_update(so, dt)
 
     def density_rate(self, so: State):
-        """drho/dt by continuity (eq. 4) into particle_density_rate."""
+        """drho/dt by continuity (eq. 4) into particle_density_rate (after the renormalised
+        density gradient, where the diffusion uses it)."""
         b = so.layers[self.name]
         m = self.model
+        if b.density_grad.shape[0] > 0:
+            wp.launch(kw.water_density_gradient, dim=self.layer.count, device=m.device,
+                      inputs=[m.space, self.plates, self.params, self.grid.id, b.particle_position,
+                              b.particle_density, b.particle_h, b.particle_mass, b.particle_porosity],
+                      outputs=[b.density_grad])
         wp.launch(kw.water_continuity, dim=self.layer.count, device=m.device,
                   inputs=[m.space, self.plates, self.params, self.grid.id, self.walls(b), b.particle_position,
                           b.particle_velocity, b.particle_density, b.particle_h, b.particle_mass,
-                          b.particle_porosity],
+                          b.particle_porosity, b.density_grad],
                   outputs=[b.particle_density_rate])
 
     def density_update(self, so: State, dt: wp.array):
