@@ -89,9 +89,10 @@ def test_darcy_column_between_reservoirs(device, k, seepage_options):
     (benchmarks/NOTES.md, sessions 4-6): the symmetric pressure sum's 2 p E error at the
     column's faces (p the full pore pressure) and the hydrostatic diffusion correction's
     spurious flux n delta h grad p/c0. With the seepage options (renormalized diffusion
-    correction, difference form of the pore-pressure gradient in soil; THEORY section 10)
-    k = 1e-3 gives +3.0 / +1.7 / +1.3 % (0.6 and 0.8 s); the same options at k = 1e-4
-    give +19 % (NOTES.md), so they are not yet the default."""
+    correction with delta lowered in soil, renormalised difference form of the pore-pressure
+    gradient in soil; THEORY section 10) k = 1e-3 gives -2.1 / +0.5 / -2.6 % at 0.6 s and
+    -0.5 / +2.0 / -2.4 % at 0.8 s; the same options at k = 1e-4 give +3.6 / +5.7 / -2.1 %
+    at 0.8 s (RESULTS.md), so they are not yet the default."""
     sc = warpsph.builtin_scene("darcy-reservoirs")
     sc.soil.permeability = k
     if seepage_options:

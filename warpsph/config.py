@@ -85,7 +85,8 @@ class MaterialWater:
     diffusion_correction: str = param("hydrostatic", doc="linear part of the density the diffusion leaves "
                                       "alone: hydrostatic (rho0 g/c0^2, Fourtakas et al. 2019) or renormalized "
                                       "(the local gradient, Antuono et al. 2010; one more pass; for seepage, "
-                                      "whose pore pressure is not hydrostatic)",
+                                      "whose pore pressure is not hydrostatic; in soil delta is then lowered "
+                                      "so that the diffusion's conductivity n delta h g/c0 is <= 5 % of k)",
                                       choices=("hydrostatic", "renormalized"))
     pore_pressure_gradient: str = param("symmetric", doc="pressure gradient of pore water in soil: symmetric "
                                         "(the SPH pair sum) or difference (renormalised difference form, exact "

@@ -41,6 +41,7 @@ class WaterParams:
     h_max: float  # cap on h (grid radius / 2)
     variable_h: int  # 1: update h from mass and density
     difference_form: int  # 1: pore water takes the difference form of grad p in soil (water_momentum)
+    delta_soil: float  # scale of delta in soil (water_continuity; 1 without soil)
 
 
 @wp.func
@@ -201,10 +202,14 @@ def water_continuity(
         + n_a delta h_ab c0 sum_b 2 [(rho*_a - rho*_b) - G_ab.x_ab] x_ab.grad_a W_ab/(r^2+eta^2) m_b/rho_b
 
     G_ab = rho0 g/c0^2, the hydrostatic gradient (Fourtakas et al. 2019), or, when
-    rho_grad is given (scenes with soil), (G_a + G_b)/2 from water_density_gradient
-    (Antuono et al. 2010): in seepage the pore pressure is not hydrostatic, and the
-    hydrostatic form diffuses its gradient into a mass flux n delta h/c0 grad p that
-    runs beside the Darcy flux (docs/THEORY.md section 10).
+    rho_grad is given (diffusion_correction = "renormalized"), (G_a + G_b)/2 from
+    water_density_gradient (Antuono et al. 2010): in seepage the pore pressure is not
+    hydrostatic, and the hydrostatic form diffuses its gradient into a mass flux
+    n delta h/c0 grad p that runs beside the Darcy flux (docs/THEORY.md section 10).
+    In soil delta is scaled by delta_soil (blended over the soil surface like the
+    difference form, min(1, DIFFERENCE_RAMP (1 - n_a))): with the renormalized
+    correction, delta_soil keeps the diffusion's own conductivity n delta h g/c0 at
+    5 % of k (solver_coupling), 1 otherwise.
     """
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
@@ -214,7 +219,7 @@ def water_continuity(
     hi = h[i]
     ni = poro[i]
     rsi = rhoi / ni
-    diff = wat.delta * wat.c0
+    diff = wat.delta * wat.c0 * (1.0 + (wat.delta_soil - 1.0) * wp.min(1.0, DIFFERENCE_RAMP * (1.0 - ni)))
     hyd = (wat.rho0 / (wat.c0 * wat.c0)) * wat.gravity
     renorm = rho_grad.shape[0] > 0
     gi = hyd

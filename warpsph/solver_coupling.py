@@ -25,6 +25,7 @@ class Coupling:
     """
 
     N_MIN = 0.05  # floor on the porosity at a water particle
+    DELTA_SOIL_SHARE = 0.05  # renormalized correction: delta-SPH's conductivity in soil <= 5 % of k
 
     def __init__(self, model: Model, water, soil):
         self.model = model
@@ -44,6 +45,11 @@ class Coupling:
         cp.n_min = self.N_MIN
         cp.h0 = soil.layer.smoothing_length
         self.params = cp
+        wmat = water.layer.material
+        if getattr(wmat, "diffusion_correction", "hydrostatic") == "renormalized" and wmat.density_diffusion > 0:
+            # the diffusion's own conductivity n delta h g/c0 (THEORY section 10) at DELTA_SOIL_SHARE of k
+            k_delta = n0 * wmat.density_diffusion * water.layer.smoothing_length * kcp.G_STANDARD / wmat.sound_speed
+            water.params.delta_soil = min(1.0, self.DELTA_SOIL_SHARE * mat.permeability / k_delta)
 
     def porosity(self, so: State):
         """n_w at the walls, then n at the water particles."""
