@@ -92,7 +92,10 @@ def test_darcy_column_between_reservoirs(device, k, seepage_options):
     correction with delta lowered in soil, renormalised difference form of the pore-pressure
     gradient in soil; THEORY section 10) k = 1e-3 gives -2.1 / +0.5 / -2.6 % at 0.6 s and
     -0.5 / +2.0 / -2.4 % at 0.8 s; the same options at k = 1e-4 give +3.6 / +5.7 / -2.1 %
-    at 0.8 s (RESULTS.md), so they are not yet the default."""
+    at 0.8 s (RESULTS.md), so they are not yet the default. This measures the column's particle
+    flux only: with the defaults the free water above the column carries 2-3 x as much at
+    k = 1e-4 (the density diffusion's flux, NOTES.md session 6), which the case's discharge
+    should count."""
     sc = warpsph.builtin_scene("darcy-reservoirs")
     sc.soil.permeability = k
     if seepage_options:
