@@ -178,6 +178,12 @@ BAD = [
     ("scalar-for-list", _set(("domain", "lo"), 0.0), ["domain.lo", "must be a list"]),
     ("string-for-table", _set(("solver",), "fast"), ["solver", "must be a table"]),
     ("bad-choice", _set(("solver", "density"), "magic"), ["solver.density", "'continuity', 'summation'"]),
+    ("bad-diffusion-correction", _set(("water", "diffusion_correction"), "local"),
+     ["water.diffusion_correction", "'local'", "'hydrostatic', 'renormalized'"]),
+    ("bad-pore-pressure-gradient", _set(("water", "pore_pressure_gradient"), "corrected"),
+     ["water.pore_pressure_gradient", "'corrected'", "'symmetric', 'difference'"]),
+    ("difference-without-soil", _set(("water", "pore_pressure_gradient"), "difference"),
+     ["water.pore_pressure_gradient = 'difference'", "no [soil]", "'symmetric'"]),
     ("bad-open-side", _set(("wall", 0, "open"), ["top"]), ["wall[0].open", "x-, x+, y-, y+, z-, z+"]),
     # vectors against dim
     ("gravity-3-in-2d", _set(("solver", "gravity"), [0.0, -9.81, 0.0]),

@@ -34,7 +34,9 @@ def test_momentum_of_both_layers_is_conserved(device, grad_p):
     THEORY section 10), so the total momentum of both layers stays constant to float32
     round-off (measured 3e-7 of the initial momentum after 200 steps, in which a quarter
     of it passes to the soil). With the difference form of the pore-pressure gradient
-    the soil takes the reaction of the water's added 2 p E term, so the same holds."""
+    the soil takes back the change of the water's pressure force (spread by its solid
+    fraction), so the same holds; without that reaction the total drifted by 1.4e-4 kg m/s
+    in the 200 steps, 230 x the bound."""
     L, H, dx = 0.1, 0.08, 0.005
     b = ModelBuilder(2, dx, (0, 0), (L, H), gravity=(0.0, 0.0), periodic=[True, True])
     b.add_water(MaterialWater(sound_speed=10.0, density_diffusion=0.1, artificial_viscosity=0.05,

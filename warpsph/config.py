@@ -352,6 +352,9 @@ class Scene:
             raise ConfigError("block: the scene has no particle blocks")
         if self.air is not None and self.soil is not None:
             raise ConfigError("air: a scene with air and soil is not supported yet (air in the pores: issue 5)")
+        if self.water is not None and self.soil is None and self.water.pore_pressure_gradient != "symmetric":
+            raise ConfigError(f"water.pore_pressure_gradient = {self.water.pore_pressure_gradient!r}: acts on pore "
+                              "water only, and the scene has no [soil]; use 'symmetric' (the default)")
         for i, b in enumerate(self.block):
             if b.layer == "soil" and (b.top_pressure or b.carve):
                 raise ConfigError(f"block[{i}]: top_pressure and carve are for water and air blocks")

@@ -120,6 +120,19 @@ def smoothing_length(space: Space, wat: WaterParams, m: float, rho: float) -> fl
     return wp.min(wat.h_factor * hd, wat.h_max)
 
 
+@wp.func
+def moment_solve(mom: wp.mat33, g: wp.vec3, dim: int, fallback: wp.vec3) -> wp.vec3:
+    """M^-1 g for a renormalised gradient (Randles & Libersky 1996), M the moment matrix
+    sum_b V_b x_ba (x) grad_a W_ab (identity on a full support); in 2-D its unused z row is
+    set to 1. ``fallback`` where |det M| <= 0.05 (a splash, a particle nearly alone)."""
+    m = mom
+    if dim == 2:
+        m[2, 2] = 1.0
+    if wp.abs(wp.determinant(m)) > 0.05:
+        return wp.inverse(m) * g
+    return fallback
+
+
 @wp.kernel
 def water_density_gradient(
     space: Space,
@@ -164,13 +177,7 @@ def water_density_gradient(
             fv = cubic_f(wp.sqrt(r2), hab, space.norm, space.dim) * mass[j] / rho[j]
             mom -= fv * wp.outer(d, d)
             g += (fv * (rho[j] / poro[j] - rsi)) * d
-    if space.dim == 2:
-        mom[2, 2] = 1.0
-    hyd = (wat.rho0 / (wat.c0 * wat.c0)) * wat.gravity
-    if wp.abs(wp.determinant(mom)) < 0.05:
-        grad_out[i] = hyd
-    else:
-        grad_out[i] = wp.inverse(mom) * g
+    grad_out[i] = moment_solve(mom, g, space.dim, (wat.rho0 / (wat.c0 * wat.c0)) * wat.gravity)
 
 
 @wp.kernel
@@ -452,7 +459,7 @@ def water_momentum(
     particles ordered; in soil the drag pins the water to the skeleton, so as water
     seeps through the porosity change at a soil surface E_a grows, and 2 p_a E_a (p
     the full hydrostatic pore pressure) acts as a head drop at the faces (Darcy
-    column at k = 1e-3: 20 % of the head after 1 s). With the option the water in
+    column at k = 1e-3: 17 % of the head after 1 s, 32 % after 3 s). With the option the water in
     soil takes the renormalised difference form (Randles & Libersky 1996)
 
       G^c_a = M_a^-1 sum_b V_b (p_b - p_a) grad_a W_ab,   M_a = sum_b V_b x_ba (x) grad_a W_ab
@@ -506,7 +513,8 @@ def water_momentum(
             vab = vi - v[j]
             eta = 0.01 * hab * hab
             xgw = r2 * f / (r2 + eta)  # x_ab . grad W / (r^2 + eta^2)
-            coef = -m * (pri + poro[j] * p[j] / (rhoj * rhoj))
+            coef_p = -m * (pri + poro[j] * p[j] / (rhoj * rhoj))  # the pressure part
+            coef = coef_p
             coef_v = m * 2.0 * wat.mu / (rhoi * rhoj) * xgw
             vr = wp.dot(vab, d)
             if vr < 0.0 and wat.alpha > 0.0:
@@ -520,7 +528,7 @@ def water_momentum(
                 if corr:
                     mom -= (vol * f) * wp.outer(d, d)
                     gd += (vol * (p[j] - pi)) * gw
-                    ap += (-m * (pri + poro[j] * p[j] / (rhoj * rhoj))) * gw
+                    ap += coef_p * gw
         if walls_near(walls, q):
             for w in wp.hash_grid_query(walls.grid, q, space.radius):
                 d = q - walls.position[w]
@@ -535,7 +543,8 @@ def water_momentum(
                 eta = 0.01 * hab * hab
                 xgw = r2 * f / (r2 + eta)
                 vab = vi - walls.ghost_velocity[w]
-                coef = -mw * (pri + walls.pressure[w] / (rhow * rhow))
+                coef_p = -mw * (pri + walls.pressure[w] / (rhow * rhow))
+                coef = coef_p
                 coef_v = mw * 2.0 * wat.mu / (rhoi * rhow) * xgw
                 vr = wp.dot(vab, d)
                 if vr < 0.0 and wat.alpha > 0.0:
@@ -549,14 +558,10 @@ def water_momentum(
                     if corr:
                         mom -= (walls.volume * f) * wp.outer(d, d)
                         gd += (walls.volume * (walls.pressure[w] / nw - pi)) * gw
-                        ap += (-mw * (pri + walls.pressure[w] / (rhow * rhow))) * gw
+                        ap += coef_p * gw
     a += (pi / rhoi) * gn + wat.gravity
     if corr:
-        if space.dim == 2:
-            mom[2, 2] = 1.0
-        gc = gd
-        if wp.abs(wp.determinant(mom)) > 0.05:
-            gc = wp.inverse(mom) * gd
+        gc = moment_solve(mom, gd, space.dim, gd)
         delta = wp.min(1.0, DIFFERENCE_RAMP * (1.0 - ni)) * ((-ni / rhoi) * gc - (ap + (pi / rhoi) * gn))
         a += delta
         gp += delta * (rhoi / (1.0 - ni))

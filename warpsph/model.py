@@ -99,7 +99,7 @@ class Model:
         layers = {}
         for name, lm in self.layers.items():
             layers[name] = LayerState.create(lm, self.walls_of(name).count, self.device, coupled,
-                                             renormalized_diffusion(lm.material, coupled))
+                                             renormalized_diffusion(lm.material))
         return State(layers=layers, device=self.device)
 
 
@@ -181,7 +181,7 @@ class LayerState:
         return {k: v for k, v in self.__dict__.items() if k.startswith("particle_") and v is not None}
 
 
-def renormalized_diffusion(material, coupled: bool) -> bool:
+def renormalized_diffusion(material) -> bool:
     """Whether a fluid layer's density diffusion removes the renormalised linear part of
     rho* (kernels_water.water_density_gradient) instead of the hydrostatic one
     (``diffusion_correction = "renormalized"`` and diffusion on; never for air)."""
