@@ -56,6 +56,7 @@ def main(argv=None):
             m["t"] = t
             series.append(m)
             print(f"k {k:g} t {t:.3f} q {m['q']:.4e} k dh/L {m['q_ref']:.4e} ratio {m['q'] / m['q_ref']:.4f} "
+                  f"above {m['q_above'] / m['q_ref']:.4f} below {m['q_below'] / m['q_ref']:.4f} "
                   f"i_col {m['i_col']:.4f} dh/L {m['i_total']:.4f} head nonlinearity {m['head_nonlinearity']:.4f}",
                   flush=True)
         last = series[-max(1, args.frames // 4):]  # the last quarter: steady

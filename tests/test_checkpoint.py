@@ -129,7 +129,11 @@ def test_resume_mid_frame_drops_later_frames(tmp_path, monkeypatch):
     monkeypatch.setattr(simulation, "BATCH_MAX", 16)
 
     def scene():
-        return _scene("submerged-soil", 0.01, 4, damping_time=0.0, damping_until_speed=1.5e-4)
+        sc = _scene("submerged-soil", 0.01, 4, damping_time=0.0, damping_until_speed=1.5e-4)
+        # the plain WCSPH forms, whose soil speed rises above 1.5e-4 m/s and falls below it inside
+        # frame 3 (with the seepage forms it stays at ~2.3e-4 m/s to 0.01 s); this tests the restart
+        sc.water.diffusion_correction, sc.water.pore_pressure_gradient = "hydrostatic", "symmetric"
+        return sc
 
     a, b = str(tmp_path / "a"), str(tmp_path / "b")
     Simulation(scene(), "cpu").run(out_dir=a, progress=False)

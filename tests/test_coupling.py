@@ -77,32 +77,24 @@ def test_darcy_flux_at_one_time_step(device, k):
     np.testing.assert_allclose(f["porosity"], sc.soil.porosity, rtol=2e-3)
 
 
-@pytest.mark.parametrize("k, seepage_options", [(1e-4, False), (1e-3, True)])
-def test_darcy_column_between_reservoirs(device, k, seepage_options):
+@pytest.mark.parametrize("k", [1e-4, 1e-3])
+def test_darcy_column_between_reservoirs(device, k):
     """Case 8 (head-driven form, scene darcy-reservoirs): water rises through a rigid
-    column between two head-held reservoirs (H ramped to 0.025 m over 0.2 s, L = 0.05 m).
-    At k = 1e-4 m/s the pore pressure settles in ~0.5 L^2/c_v = 0.09 s. Averaged over
-    t = 0.5-0.8 s, against the case's 5 %: the Darcy flux in the column against k dh/L
-    (dh the head drop from the free water below the column to that above it; measured
-    -2.2 %), the head gradient inside the column against dh/L (a linear head from
-    reservoir to reservoir; measured -3.6 %), and the flux against k times that
-    gradient (local Darcy law; +1.4 %); the head's RMS departure from its own line
-    < 2 % of dh (0.76 %). At k = 1e-3 the scene's defaults give -7.4 / -12.5 / +5.8 %
-    (benchmarks/NOTES.md, sessions 4-6): the symmetric pressure sum's 2 p E error at the
-    column's faces (p the full pore pressure) and the hydrostatic diffusion correction's
-    spurious flux n delta h grad p/c0. With the seepage options (renormalized diffusion
-    correction with delta lowered in soil, renormalised difference form of the pore-pressure
-    gradient in soil; THEORY section 10) k = 1e-3 gives -2.1 / +0.5 / -2.6 % at 0.6 s and
-    -0.5 / +2.0 / -2.4 % at 0.8 s; the same options at k = 1e-4 give +3.6 / +5.7 / -2.1 %
-    at 0.8 s (RESULTS.md), so they are not yet the default. This measures the column's particle
-    flux only: with the defaults the free water above the column carries 2-3 x as much at
-    k = 1e-4 (the density diffusion's flux, NOTES.md session 6), which the case's discharge
-    should count."""
+    column between two head-held reservoirs (H ramped to 0.025 m over 0.2 s, L = 0.05 m),
+    with the scene's defaults (in soil: the renormalized diffusion correction and the
+    difference form of the pore-pressure gradient, THEORY section 10). At k = 1e-4 m/s the
+    pore pressure settles in ~0.5 L^2/c_v = 0.09 s. Averaged over t = 0.5-0.8 s, against
+    the case's 5 %: the Darcy flux in the column against k dh/L (dh the head drop from the
+    free water below the column to that above it; measured -4.2 % at k = 1e-4, -4.1 % at
+    1e-3), the head gradient inside the column against dh/L (a linear head from reservoir
+    to reservoir; -4.5 / -2.8 %), and the flux against k times that gradient (local Darcy
+    law; +0.3 / -1.3 %); the head's RMS departure from its own line < 2 % of dh (< 1.3 %).
+    At k = 1e-3 the free water above the column carries the discharge too (-3.1 %; its
+    frames scatter by +-6 % with the reservoirs' sloshing, hence 10 %): with the hydrostatic
+    diffusion correction it carried +16 % (1e-3) and 2.5 x (1e-4), mass that crossed the
+    column by diffusion (benchmarks/NOTES.md, sessions 6-7)."""
     sc = warpsph.builtin_scene("darcy-reservoirs")
     sc.soil.permeability = k
-    if seepage_options:
-        sc.water.diffusion_correction = "renormalized"
-        sc.water.pore_pressure_gradient = "difference"
     sc.solver.t_end = 0.8
     sim = Simulation(sc, device)
     ms = []
@@ -115,6 +107,25 @@ def test_darcy_column_between_reservoirs(device, k, seepage_options):
     assert abs(m["i_col"] / m["i_total"] - 1.0) < 0.05, m
     assert abs(m["q"] / (k * m["i_col"]) - 1.0) < 0.05, m
     assert m["head_nonlinearity"] < 0.02, m
+    if k >= 1e-3:  # below, the free water's speed (5e-5 m/s) is lost in its sloshing
+        assert abs(m["q_above"] / m["q_ref"] - 1.0) < 0.10, m
+
+
+@pytest.mark.parametrize("scene, correction, grad_p", [
+    ("dam-break", "hydrostatic", "symmetric"), ("submerged-soil", "renormalized", "difference")])
+def test_seepage_forms_are_chosen_by_whether_the_scene_has_soil(scene, correction, grad_p):
+    """water.diffusion_correction and water.pore_pressure_gradient default to 'auto': the
+    seepage forms where water shares the domain with soil, the plain WCSPH forms without
+    (no density-gradient pass, nothing allocated for it); an explicit choice is kept."""
+    sc = warpsph.builtin_scene(scene)
+    assert (sc.water.diffusion_correction, sc.water.pore_pressure_gradient) == ("auto", "auto")
+    sim = Simulation(sc, "cpu", graph=False)
+    mat = sim.model.layers["water"].material
+    assert (mat.diffusion_correction, mat.pore_pressure_gradient) == (correction, grad_p)
+    assert sim.state.layers["water"].density_grad.shape[0] == (0 if correction == "hydrostatic" else
+                                                               sim.model.layers["water"].count)
+    sc.water.diffusion_correction = "hydrostatic"
+    assert Simulation(sc, "cpu", graph=False).model.layers["water"].material.diffusion_correction == "hydrostatic"
 
 
 def test_renormalized_density_gradient_is_exact_for_a_linear_field():
@@ -139,6 +150,44 @@ def test_renormalized_density_gradient_is_exact_for_a_linear_field():
     top = x[:, 1] > x[:, 1].max() - 0.5 * sc.solver.dx
     assert top.sum() > 10
     assert err.max() < 2e-3, (err.max(), x[np.argmax(err)])
+
+
+def test_implicit_drag_is_backward_euler_across_the_soil_surface():
+    """The implicit drag (kernels_coupling.drag_chi) is backward Euler for the drag
+    coefficient beta S_a that each water particle feels, S_a = sum_s V_s W_as (1 inside
+    soil, 0 -> 1 across its surface): with soil and water at rest and an acceleration A,
+    one step gives v = dt A/(1 + beta S dt), beta = n g/k, at every particle, in the soil,
+    across its surface and above it. S_a is checked against a brute-force sum. At k = 1e-5
+    (beta dt ~ 28) a chi without S_a was too weak by 1 + beta dt (1 - S_a) at the surface
+    (off by up to 13x here); in a Darcy column that left ~1 dx of resistance out at each face
+    (k = 1e-4: +9 % flux in the periodic slab, benchmarks/NOTES.md session 7). float32: 1e-5."""
+    from warpsph.smoothing import cubic_w_np
+    sc = warpsph.builtin_scene("submerged-soil")
+    sc.soil.law, sc.soil.permeability = "rigid", 1e-5
+    sim = Simulation(sc, "cpu", graph=False)
+    sim._one_step()
+    w, s = sim.state.layers["water"], sim.state.layers["soil"]
+    x, xs = w.particle_position.numpy(), s.particle_position.numpy()
+    h = 0.5 * float(w.particle_h.numpy()[0] + s.particle_h.numpy()[0])
+    vs = sim.model.layers["soil"].particle_mass / s.particle_density.numpy()
+    r = np.linalg.norm(x[:, None, :2] - xs[None, :, :2], axis=2)
+    weight = (vs[None, :] * cubic_w_np(r, h, 2)).sum(1)
+    inner = x[:, 0] > 3 * h  # the side walls' soil ghosts also count in S_a: keep clear of them
+    inner &= x[:, 0] < sc.domain.hi[0] - 3 * h
+    inner &= x[:, 1] > 3 * h
+    assert (weight[inner] > 0.05).any() and (weight[inner] < 0.95).any()  # the surface is in
+    np.testing.assert_allclose(w.drag_weight.numpy()[inner], weight[inner], rtol=0, atol=2e-5)
+    a = np.array([0.3, -1.0, 0.0], np.float32)
+    dt = float(sim.state.dt.numpy()[0])
+    w.particle_velocity.zero_()
+    s.particle_velocity.zero_()
+    s.particle_acceleration.zero_()
+    w.particle_acceleration.assign(np.tile(a, (len(x), 1)))
+    sim.solver.coupling.forces(sim.state, sim.state.dt)
+    got = w.particle_acceleration.numpy()
+    beta = w.particle_porosity.numpy() * G / sc.soil.permeability
+    want = a[None, :] / (1.0 + beta * w.drag_weight.numpy() * dt)[:, None]
+    np.testing.assert_allclose(got[inner], want[inner], rtol=1e-5, atol=1e-7)
 
 
 def test_submerged_soil_at_rest(device):

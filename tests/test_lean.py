@@ -51,8 +51,9 @@ def test_a_scene_builds_and_launches_only_its_layers(scene, layers, modules):
     if "water" not in layers:  # a soil scene runs no water pass, only the shared kick kernels
         assert {k for mod, k in count if mod == "kernels_water"} <= SHARED, dict(count)
     # one launch per pass and layer (6: kick+drift, rate, density, wall ghosts, momentum, kick), one
-    # time update, the 5 coupling passes (water and soil) or the 4 interface passes (water and air:
-    # rate and force, each way): the step's launch count is fixed by its layers
-    extra = {frozenset({"water", "soil"}): 5, frozenset({"water", "air"}): 4}.get(frozenset(layers), 0)
+    # time update, the 5 coupling passes (water and soil) and the water's density-gradient pass (the
+    # renormalized diffusion correction, its default with soil), or the 4 interface passes (water and
+    # air: rate and force, each way): the step's launch count is fixed by its layers
+    extra = {frozenset({"water", "soil"}): 6, frozenset({"water", "air"}): 4}.get(frozenset(layers), 0)
     expected = 6 * len(layers) + 1 + extra
     assert sum(count.values()) == expected, dict(count)

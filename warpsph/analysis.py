@@ -135,7 +135,10 @@ def darcy_column_errors(frame, scene, g: float = 9.81) -> dict:
     In the pore water of the column (the soil block, more than 2 dx from its ends):
     q = mean n v_y (the Darcy flux), the head h = p/(rho_w g) + y, its fitted gradient
     i_col and the RMS departure of h from that line relative to dh; dh = mean head of
-    the free water 1-4 dx below the column minus that 1-8 dx above it. Returns q,
+    the free water 1-4 dx below the column minus that 1-8 dx above it. The discharge
+    through the column, as the free water carries it: q_above and q_below, the mean v_y
+    of those two bands (n = 1 there; unlike q, it counts mass that crosses the column
+    by density diffusion rather than with the particles). Returns q, q_above, q_below,
     q_ref = k dh/L, i_col, i_total = dh/L and head_nonlinearity."""
     soil = [b for b in scene.block if b.layer == "soil"][0]
     (x0, y0), (x1, y1) = soil.lo, soil.hi
@@ -150,8 +153,10 @@ def darcy_column_errors(frame, scene, g: float = 9.81) -> dict:
     slope, c = np.polyfit(y[col], h[col], 1)
     dh = float(h[below].mean() - h[above].mean())
     q = float(np.mean(w["darcy_flux"][col, 1]))
+    vy = w["velocity"][:, 1]
     lin = float(np.sqrt(np.mean((h[col] - (slope * y[col] + c)) ** 2)) / dh)
-    return dict(q=q, q_ref=scene.soil.permeability * dh / (y1 - y0), i_col=float(-slope),
+    return dict(q=q, q_above=float(vy[above].mean()), q_below=float(vy[below].mean()),
+                q_ref=scene.soil.permeability * dh / (y1 - y0), i_col=float(-slope),
                 i_total=dh / (y1 - y0), head_nonlinearity=lin)
 
 

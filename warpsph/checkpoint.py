@@ -127,7 +127,7 @@ def _last_good_hint(out_dir: str) -> str:
     return f"; a last good state is there: resume it with --resume {found[0]}" if found else ""
 
 
-SCRATCH = ("pore_grad", "density_grad")  # written and read within one step: not state
+SCRATCH = ("pore_grad", "drag_weight", "density_grad")  # written and read within one step: not state
 
 
 def _device_arrays(sim) -> dict[str, wp.array]:

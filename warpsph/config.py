@@ -11,6 +11,7 @@ range.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -82,17 +83,30 @@ class MaterialWater:
     viscosity: float = param(1.0e-6, doc="kinematic viscosity nu", unit="m^2/s", ge=0.0)
     artificial_viscosity: float = param(0.0, doc="Monaghan alpha", ge=0.0, le=1.0)
     density_diffusion: float = param(0.0, doc="delta-SPH coefficient delta (0.1 typical)", ge=0.0, le=1.0)
-    diffusion_correction: str = param("hydrostatic", doc="linear part of the density the diffusion leaves "
+    diffusion_correction: str = param("auto", doc="linear part of the density the diffusion leaves "
                                       "alone: hydrostatic (rho0 g/c0^2, Fourtakas et al. 2019) or renormalized "
                                       "(the local gradient, Antuono et al. 2010; one more pass; for seepage, "
-                                      "whose pore pressure is not hydrostatic; in soil delta is then lowered "
-                                      "so that the diffusion's conductivity n delta h g/c0 is <= 5 % of k)",
-                                      choices=("hydrostatic", "renormalized"))
-    pore_pressure_gradient: str = param("symmetric", doc="pressure gradient of pore water in soil: symmetric "
+                                      "whose pore pressure is not hydrostatic); auto: renormalized in a scene "
+                                      "with soil, else hydrostatic",
+                                      choices=("auto", "hydrostatic", "renormalized"))
+    pore_pressure_gradient: str = param("auto", doc="pressure gradient of pore water in soil: symmetric "
                                         "(the SPH pair sum) or difference (renormalised difference form, exact "
                                         "for a linear pressure on any particle arrangement; the soil takes its "
-                                        "reaction, so momentum is still conserved; docs/THEORY.md section 10)",
-                                        choices=("symmetric", "difference"))
+                                        "reaction, so momentum is still conserved; docs/THEORY.md section 10); "
+                                        "auto: difference in a scene with soil, else symmetric",
+                                        choices=("auto", "symmetric", "difference"))
+
+    def resolved(self, with_soil: bool) -> "MaterialWater":
+        """A copy with the 'auto' choices made: the seepage forms (renormalized diffusion
+        correction, difference form of the pore-pressure gradient) where the water shares
+        the domain with soil (Darcy within 5 % for k = 1e-2..1e-5 m/s, benchmarks/RESULTS.md),
+        the plain WCSPH forms in free water (dam break, Poiseuille)."""
+        return dataclasses.replace(
+            self,
+            diffusion_correction=(("renormalized" if with_soil else "hydrostatic")
+                                  if self.diffusion_correction == "auto" else self.diffusion_correction),
+            pore_pressure_gradient=(("difference" if with_soil else "symmetric")
+                                    if self.pore_pressure_gradient == "auto" else self.pore_pressure_gradient))
 
 
 @dataclass(kw_only=True)
@@ -352,9 +366,9 @@ class Scene:
             raise ConfigError("block: the scene has no particle blocks")
         if self.air is not None and self.soil is not None:
             raise ConfigError("air: a scene with air and soil is not supported yet (air in the pores: issue 5)")
-        if self.water is not None and self.soil is None and self.water.pore_pressure_gradient != "symmetric":
+        if self.water is not None and self.soil is None and self.water.pore_pressure_gradient == "difference":
             raise ConfigError(f"water.pore_pressure_gradient = {self.water.pore_pressure_gradient!r}: acts on pore "
-                              "water only, and the scene has no [soil]; use 'symmetric' (the default)")
+                              "water only, and the scene has no [soil]; use 'symmetric' or 'auto' (the default)")
         for i, b in enumerate(self.block):
             if b.layer == "soil" and (b.top_pressure or b.carve):
                 raise ConfigError(f"block[{i}]: top_pressure and carve are for water and air blocks")

@@ -17,10 +17,12 @@ the solid volume of a soil particle, constant since grains are incompressible):
              G^p_a = sum_b V_b (p_a + p_b) grad_a W_ab (water_momentum)
     drag:    f_a<-s = -m_a chi_a V_s W_as (v_a - v_s + dt (A_a - A_s)) = -f_s<-a
 
-chi_a = beta_w/(1 + (beta_w + beta_s) dt), beta_w = n g/k, beta_s = n^2 rho_w g/(k rho_d):
-the backward-Euler (implicit) drag of the two-phase pair over one step, A the
+chi_a = beta_w/(1 + (beta_w + beta_s) S_a dt), beta_w = n g/k, beta_s = n^2 rho_w g/(k rho_d),
+S_a = sum_s V_s W_as (+ the soil's wall particles; 1 inside soil, 0 -> 1 across a soil
+face): the backward-Euler (implicit) drag of the two-phase pair over one step, A the
 accelerations without drag (THEORY section 10). Steady Darcy flow is then exact
-at any k dt. The drag is a pair force, equal and opposite; the buoyancy is the exact
+at any k dt, at the faces too (with S_a left out of chi the drag there was too weak by
+1 + beta_w dt (1 - S_a), which at k = 1e-4 m/s took ~10 % of the column's resistance). The drag is a pair force, equal and opposite; the buoyancy is the exact
 reaction of the water's p_a G^n_a (a sum over water-water-soil triples), so momentum is
 conserved to round-off away from walls (THEORY section 10).
 """
@@ -66,13 +68,19 @@ def cross_in_reach(plates: Plates, xa: wp.vec3, xb: wp.vec3, r2: float, hab: flo
 
 
 @wp.func
-def drag_chi(cp: CouplingParams, n: float, dt: float) -> float:
-    """chi = beta_w/(1 + (beta_w + beta_s) dt): the implicit drag coefficient [1/s]."""
+def drag_chi(cp: CouplingParams, n: float, weight: float, dt: float) -> float:
+    """chi = beta_w/(1 + (beta_w + beta_s) S dt): the implicit drag coefficient [1/s] of a
+    water particle with porosity n and drag weight S = sum_s V_s W_as (water_porosity).
+
+    The drag on the water is -chi S (v_a - v_s + dt (A_a - A_s)) (S the weighted mean
+    over its soil neighbours), so with the soil at rest
+    v^(n+1) = (v^n + dt A)/(1 + beta_w S dt): backward Euler for the drag coefficient
+    beta_w S that the particle feels, exact in steady flow for any beta_w dt."""
     bw = n * cp.g / cp.k
     bs = float(0.0)
     if cp.rigid == 0:
         bs = n * n * cp.rho_w * cp.g / (cp.k * cp.rho_g * wp.max(1.0 - n, 0.05))
-    return bw / (1.0 + (bw + bs) * dt)
+    return bw / (1.0 + (bw + bs) * weight * dt)
 
 
 @wp.kernel
@@ -128,21 +136,27 @@ def water_porosity(
     x: wp.array(dtype=wp.vec3),
     h: wp.array(dtype=float),
     xs: wp.array(dtype=wp.vec3),
+    rhos: wp.array(dtype=float),
     hs: wp.array(dtype=float),
     n_out: wp.array(dtype=float),
+    weight_out: wp.array(dtype=float),
 ):
-    """Porosity at each water particle from the soil layer:
+    """Porosity and drag weight at each water particle from the soil layer:
 
         n_a = 1 - sum_s v_s W_as - sum_w V_w (1 - n_w) W_aw
+        S_a = sum_s V_s W_as + sum_w V_w W_aw   (walls with n_w < 1; V_s = m_s/rho_s)
 
-    (walls.porosity = n_w from soil_wall_porosity), floored at n_min. n = 1 away from soil.
-    Its gradient is taken where it is used, over the water particles (water_momentum).
+    (walls.porosity = n_w from soil_wall_porosity), n floored at n_min; n = 1, S = 0
+    away from soil. S_a is the weight of the drag sums of water_drag and soil_coupling,
+    which the implicit coefficient drag_chi needs. The porosity's gradient is taken where
+    it is used, over the water particles (water_momentum).
     """
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
     xi = x[i]
     hi = h[i]
     phi = float(0.0)
+    wsum = float(0.0)
     for img in range(space.image_count):
         shift = image_shift(space, xi, img)
         if not image_valid(shift):
@@ -154,7 +168,9 @@ def water_porosity(
             hab = 0.5 * (hi + hs[s])
             if not cross_in_reach(plates, q, xs[s], r2, hab):
                 continue
-            phi += cp.solid_volume * cubic_w(wp.sqrt(r2), hab, space.norm, space.dim)
+            wk = cubic_w(wp.sqrt(r2), hab, space.norm, space.dim)
+            phi += cp.solid_volume * wk
+            wsum += (cp.soil_mass / rhos[s]) * wk
         if walls_near(walls, q):
             for w in wp.hash_grid_query(walls.grid, q, space.radius):
                 sol = 1.0 - walls.porosity[w]
@@ -165,8 +181,11 @@ def water_porosity(
                 hab = 0.5 * (hi + cp.h0)
                 if r2 >= 4.0 * hab * hab or not plate_ghost_seen(plates, walls.side[w], xi, walls.position[w]):
                     continue
-                phi += walls.volume * sol * cubic_w(wp.sqrt(r2), hab, space.norm, space.dim)
+                wk = walls.volume * cubic_w(wp.sqrt(r2), hab, space.norm, space.dim)
+                phi += sol * wk
+                wsum += wk
     n_out[i] = wp.max(1.0 - phi, cp.n_min)
+    weight_out[i] = wsum
 
 
 @wp.kernel
@@ -189,6 +208,7 @@ def soil_coupling(
     h: wp.array(dtype=float),
     mass: wp.array(dtype=float),
     n: wp.array(dtype=float),
+    weight: wp.array(dtype=float),
     acc: wp.array(dtype=wp.vec3),
     acc_s: wp.array(dtype=wp.vec3),
     drag_out: wp.array(dtype=wp.vec3),
@@ -232,7 +252,7 @@ def soil_coupling(
             va = (ma / rho[a]) * wgt
             sa += va
             buoy += va * pore_grad[a]
-            c = ma * drag_chi(cp, n[a], dt) * wgt
+            c = ma * drag_chi(cp, n[a], weight[a], dt) * wgt
             s0 += c
             s1 += c * (v[a] + dt * acc[a])
         if walls_near(water_walls, q):
@@ -264,6 +284,7 @@ def water_drag(
     v: wp.array(dtype=wp.vec3),
     h: wp.array(dtype=float),
     n: wp.array(dtype=float),
+    weight: wp.array(dtype=float),
     xs: wp.array(dtype=wp.vec3),
     vs: wp.array(dtype=wp.vec3),
     rhos: wp.array(dtype=float),
@@ -309,7 +330,7 @@ def water_drag(
                 if r2 >= 4.0 * hab * hab or not plate_ghost_seen(plates, walls.side[w], xi, walls.position[w]):
                     continue
                 s += (walls.volume * cubic_w(wp.sqrt(r2), hab, space.norm, space.dim)) * (ui - walls.velocity[w])
-    acc[i] = ai - drag_chi(cp, n[i], dt) * s
+    acc[i] = ai - drag_chi(cp, n[i], weight[i], dt) * s
 
 
 @wp.kernel

@@ -17,10 +17,12 @@ from .smoothing import cubic_f, cubic_w
 wp.set_module_options({"enable_backward": False})
 
 
-DIFFERENCE_RAMP = wp.constant(20.0)
+DIFFERENCE_RAMP = wp.constant(200.0)
 """With MaterialWater.pore_pressure_gradient = "difference", pore water takes the renormalised
 difference form of the pressure gradient where its solid fraction 1 - n >= 1/DIFFERENCE_RAMP
-(5 %), blended linearly to the symmetric form of free water (water_momentum)."""
+(0.5 %), blended linearly to the symmetric form of free water (water_momentum). With 20 (5 %)
+the symmetric sum's face error in the blend took 4.5 % of a Darcy column's head gradient at
+k = 1e-4 m/s (1.5 % with 200; benchmarks/NOTES.md, session 7)."""
 
 
 @wp.struct
@@ -41,7 +43,6 @@ class WaterParams:
     h_max: float  # cap on h (grid radius / 2)
     variable_h: int  # 1: update h from mass and density
     difference_form: int  # 1: pore water takes the difference form of grad p in soil (water_momentum)
-    delta_soil: float  # scale of delta in soil (water_continuity; 1 without soil)
 
 
 @wp.func
@@ -133,6 +134,23 @@ def moment_solve(mom: wp.mat33, g: wp.vec3, dim: int, fallback: wp.vec3) -> wp.v
     return fallback
 
 
+SUPPORT_DET_LO = wp.constant(0.7)
+SUPPORT_DET_HI = wp.constant(0.9)
+
+
+@wp.func
+def support_weight(mom: wp.mat33, dim: int) -> float:
+    """0 -> 1 as |det M| of the moment matrix (1 on a full support) rises from SUPPORT_DET_LO
+    to SUPPORT_DET_HI: 0 at a free surface (half a support: det M ~ 0.5), 1 in the bulk and
+    next to walls (their ghosts fill the support). The difference form of grad p is tapered
+    off with it: at a free surface it is unstable (dx = 1 cm, 2 dx of water over sand:
+    7 m/s within 0.025 s, particles out of the box at 0.1 s)."""
+    m = mom
+    if dim == 2:
+        m[2, 2] = 1.0
+    return wp.clamp((wp.abs(wp.determinant(m)) - SUPPORT_DET_LO) / (SUPPORT_DET_HI - SUPPORT_DET_LO), 0.0, 1.0)
+
+
 @wp.kernel
 def water_density_gradient(
     space: Space,
@@ -213,10 +231,6 @@ def water_continuity(
     water_density_gradient (Antuono et al. 2010): in seepage the pore pressure is not
     hydrostatic, and the hydrostatic form diffuses its gradient into a mass flux
     n delta h/c0 grad p that runs beside the Darcy flux (docs/THEORY.md section 10).
-    In soil delta is scaled by delta_soil (blended over the soil surface like the
-    difference form, min(1, DIFFERENCE_RAMP (1 - n_a))): with the renormalized
-    correction, delta_soil keeps the diffusion's own conductivity n delta h g/c0 at
-    5 % of k (solver_coupling), 1 otherwise.
     """
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
@@ -226,7 +240,7 @@ def water_continuity(
     hi = h[i]
     ni = poro[i]
     rsi = rhoi / ni
-    diff = wat.delta * wat.c0 * (1.0 + (wat.delta_soil - 1.0) * wp.min(1.0, DIFFERENCE_RAMP * (1.0 - ni)))
+    diff = wat.delta * wat.c0
     hyd = (wat.rho0 / (wat.c0 * wat.c0)) * wat.gravity
     renorm = rho_grad.shape[0] > 0
     gi = hyd
@@ -467,8 +481,9 @@ def water_momentum(
     (water and walls, p_w = P_w/n_w; the plain difference form if |det M_a| < 0.05),
     exact for a linear p on any arrangement: the pressure part A^p_a of the sum above
     (with p_a G^n_a) is replaced by -n_a G^c_a/rho_a with weight
-    s_a = min(1, DIFFERENCE_RAMP (1 - n_a)) (1 where the solid fraction is 5 % or more,
-    0 in free water, whose free surface keeps the symmetric form). The change
+    s_a = min(1, DIFFERENCE_RAMP (1 - n_a)) support_weight(M_a) (1 where the solid fraction is
+    0.5 % or more and the support full, 0 in free water and at a free surface, which keep the
+    symmetric form). The change
     D_a = s_a (-n_a G^c_a/rho_a - A^p_a) is a force m_a D_a on the water that the soil
     takes back, spread over the soil around a by v_s W_as/(1 - n_a), so that momentum
     stays exact: pore_grad_out_a = G^p_a + rho_a D_a/(1 - n_a).
@@ -562,7 +577,8 @@ def water_momentum(
     a += (pi / rhoi) * gn + wat.gravity
     if corr:
         gc = moment_solve(mom, gd, space.dim, gd)
-        delta = wp.min(1.0, DIFFERENCE_RAMP * (1.0 - ni)) * ((-ni / rhoi) * gc - (ap + (pi / rhoi) * gn))
+        wd = wp.min(1.0, DIFFERENCE_RAMP * (1.0 - ni)) * support_weight(mom, space.dim)
+        delta = wd * ((-ni / rhoi) * gc - (ap + (pi / rhoi) * gn))
         a += delta
         gp += delta * (rhoi / (1.0 - ni))
     acc_out[i] = a

@@ -134,6 +134,8 @@ class LayerState:
     particle_porosity: wp.array = None  # n at the particle (kernels_coupling.water_porosity)
     pore_grad: wp.array = None  # G^p ~ grad p [Pa/m], for the soil's buoyancy (coupled scenes; else empty;
     # written and read within a step, so neither reordered nor checkpointed: checkpoint.SCRATCH)
+    drag_weight: wp.array = None  # S_a = sum_s V_s W_as, the drag sums' weight (kernels_coupling.water_porosity;
+    # coupled scenes, else empty; scratch like pore_grad)
     density_grad: wp.array = None  # renormalised grad rho* for the density diffusion (scratch like pore_grad;
     # empty unless renormalized_diffusion)
     wall_porosity: wp.array = None  # n at each wall particle
@@ -171,6 +173,7 @@ class LayerState:
             particle_mass=None if soil else wp.full(n, lm.particle_mass, dtype=float, device=device),
             particle_porosity=None if soil else wp.ones(n, dtype=float, device=device),
             pore_grad=None if soil else wp.zeros(n if coupled else 0, dtype=wp.vec3, device=device),
+            drag_weight=None if soil else wp.zeros(n if coupled else 0, dtype=float, device=device),
             density_grad=None if soil else wp.zeros(n if renorm else 0, dtype=wp.vec3, device=device),
             wall_porosity=None if soil else wp.ones(wall_count, dtype=float, device=device),
             particle_drag=wp.zeros(n, dtype=wp.vec3, device=device) if soil else None,

@@ -25,7 +25,6 @@ class Coupling:
     """
 
     N_MIN = 0.05  # floor on the porosity at a water particle
-    DELTA_SOIL_SHARE = 0.05  # renormalized correction: delta-SPH's conductivity in soil <= 5 % of k
 
     def __init__(self, model: Model, water, soil):
         self.model = model
@@ -45,11 +44,6 @@ class Coupling:
         cp.n_min = self.N_MIN
         cp.h0 = soil.layer.smoothing_length
         self.params = cp
-        wmat = water.layer.material
-        if getattr(wmat, "diffusion_correction", "hydrostatic") == "renormalized" and wmat.density_diffusion > 0:
-            # the diffusion's own conductivity n delta h g/c0 (THEORY section 10) at DELTA_SOIL_SHARE of k
-            k_delta = n0 * wmat.density_diffusion * water.layer.smoothing_length * kcp.G_STANDARD / wmat.sound_speed
-            water.params.delta_soil = min(1.0, self.DELTA_SOIL_SHARE * mat.permeability / k_delta)
 
     def porosity(self, so: State):
         """n_w at the walls, then n at the water particles."""
@@ -63,8 +57,8 @@ class Coupling:
                       outputs=[w.wall_porosity])
         wp.launch(kcp.water_porosity, dim=self.water.layer.count, device=m.device,
                   inputs=[m.space, self.water.plates, self.params, self.water.grid.id, self.soil.grid.id, self.water.walls(w),
-                          w.particle_position, w.particle_h, s.particle_position, s.particle_h],
-                  outputs=[w.particle_porosity])
+                          w.particle_position, w.particle_h, s.particle_position, s.particle_density, s.particle_h],
+                  outputs=[w.particle_porosity, w.drag_weight])
 
     def apply_initial_porosity(self, so: State):
         """Water particles in soil carry the pore water only: m = n m0, rho = n rho (once, at t = 0)."""
@@ -83,12 +77,12 @@ class Coupling:
                               self.water.walls(w), dt, s.particle_position, s.particle_velocity,
                               s.particle_density, s.particle_h, w.particle_position, w.particle_velocity,
                               w.particle_density, w.pore_grad, w.particle_h, w.particle_mass,
-                              w.particle_porosity, w.particle_acceleration],
+                              w.particle_porosity, w.drag_weight, w.particle_acceleration],
                       outputs=[s.particle_acceleration, s.particle_drag])
         wp.launch(kcp.water_drag, dim=self.water.layer.count, device=m.device,
                   inputs=[m.space, self.water.plates, self.params, self.water.grid.id, self.soil.grid.id, self.water.walls(w),
                           dt, w.particle_position, w.particle_velocity, w.particle_h, w.particle_porosity,
-                          s.particle_position, s.particle_velocity, s.particle_density, s.particle_h,
+                          w.drag_weight, s.particle_position, s.particle_velocity, s.particle_density, s.particle_h,
                           s.particle_acceleration],
                   outputs=[w.particle_acceleration])
         if not rigid:

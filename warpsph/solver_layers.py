@@ -126,7 +126,6 @@ class WaterLayerSolver(LayerSolver):
         p.h_max = VARIABLE_H_LIMIT * h0
         p.variable_h = int(config.variable_h)
         p.difference_form = int(getattr(mat, "pore_pressure_gradient", "symmetric") == "difference")
-        p.delta_soil = 1.0  # the coupling lowers it (solver_coupling.Coupling, renormalized correction)
         self.params = p
 
     def time_step_limits(self) -> list[float]:
