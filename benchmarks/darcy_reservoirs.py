@@ -1,10 +1,11 @@
 """Darcy column between two reservoirs (VALIDATION.md case 8, scene ``darcy-reservoirs``):
 discharge against k dh/L and the linearity of the head, for several k at one time step.
 
-    python benchmarks/darcy_reservoirs.py --device cpu [--k 1e-2 1e-3 1e-4 1e-5] [--t-end 1.2] [--seepage-options]
+    python benchmarks/darcy_reservoirs.py --device cpu [--k 1e-2 1e-3 1e-4 1e-5] [--t-end 1.2] [--former-forms]
 
---seepage-options: water.diffusion_correction = "renormalized" and
-water.pore_pressure_gradient = "difference" (docs/THEORY.md section 10).
+--former-forms: water.diffusion_correction = "hydrostatic" and water.pore_pressure_gradient =
+"symmetric", the forms before session 7 (the default with soil is renormalized / difference,
+docs/THEORY.md section 10).
 
 Measured per frame, in the pore water of the column (more than 2 dx from its ends):
 q = mean n v_y (the Darcy flux), the head h = p/(rho_w g) + y and its fitted gradient
@@ -33,8 +34,8 @@ def main(argv=None):
     ap.add_argument("--t-end", type=float, default=1.2)
     ap.add_argument("--frames", type=int, default=12)
     ap.add_argument("--json", default=None)
-    ap.add_argument("--seepage-options", action="store_true",
-                    help="renormalized diffusion correction and difference form of grad p in soil")
+    ap.add_argument("--former-forms", action="store_true",
+                    help="hydrostatic diffusion correction and symmetric grad p in soil (the defaults before session 7)")
     args = ap.parse_args(argv)
     wp.config.log_level = wp.LOG_WARNING
     rows = []
@@ -42,9 +43,8 @@ def main(argv=None):
         sc = warpsph.builtin_scene("darcy-reservoirs")
         sc.soil.permeability = k
         sc.solver.t_end = args.t_end
-        if args.seepage_options:
-            sc.water.diffusion_correction = "renormalized"
-            sc.water.pore_pressure_gradient = "difference"
+        if args.former_forms:
+            sc.water.diffusion_correction, sc.water.pore_pressure_gradient = "hydrostatic", "symmetric"
         sc = rechecked(sc)  # e.g. a negative --k: an error naming soil.permeability and its range
         sim = Simulation(sc, args.device)
         t0 = time.perf_counter()
@@ -61,7 +61,7 @@ def main(argv=None):
                   flush=True)
         last = series[-max(1, args.frames // 4):]  # the last quarter: steady
         ratio = float(np.mean([m["q"] / m["q_ref"] for m in last]))
-        rows.append(dict(k=k, seepage_options=args.seepage_options, dt=sc.solver.dt, steps=int(sim.state.step), wall_s=time.perf_counter() - t0,
+        rows.append(dict(k=k, former_forms=args.former_forms, dt=sc.solver.dt, steps=int(sim.state.step), wall_s=time.perf_counter() - t0,
                          ratio=ratio, series=series))
         print(f"k {k:g}: q / (k dh/L) = {ratio:.4f} over the last quarter ({sim.state.step} steps of "
               f"{sc.solver.dt:g} s, {rows[-1]['wall_s']:.0f} s)", flush=True)

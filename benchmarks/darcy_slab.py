@@ -5,12 +5,14 @@ by a body force g_b = g/6 along -y; no walls, no free surface, so the steady sta
     q = k (g_b/g) L/L_soil (the same volume flux in the slab and in the free water),
     dp/dy = -rho g_b in free water, -rho g_b + rho g q/k in the slab (a sawtooth).
 
-    python benchmarks/darcy_slab.py [--k 1e-3] [--t-end 1.5] [--seepage-options] [--delta 0.1]
+    python benchmarks/darcy_slab.py [--k 1e-3] [--t-end 1.5] [--former-forms] [--delta 0.1]
 
 Prints, per window of t_end/6, the time-averaged mass flux per 1-cm bin against q (free water and
 slab must agree) and the pressure's departure from the sawtooth. What it showed (benchmarks/NOTES.md,
-session 6): with the hydrostatic diffusion correction the free water carries 1.15-1.3 q while the
-slab carries 1.00 q (the density diffusion's own flux); with --delta 0 both carry q.
+session 6): with the hydrostatic diffusion correction (--former-forms) the free water carries
+1.15-1.3 q while the slab carries 1.00 q (the density diffusion's own flux); with --delta 0 both
+carry q. Session 7: at k = 1e-4 the slab carried 1.09 q with a 10 Pa pressure step at each face
+(the implicit drag's chi without the drag weight); after that fix 0.96 q and no step.
 """
 
 from __future__ import annotations
@@ -43,8 +45,8 @@ def main(argv=None):
     ap.add_argument("--k", type=float, default=1e-3)
     ap.add_argument("--t-end", type=float, default=1.5)
     ap.add_argument("--delta", type=float, default=0.1, help="delta-SPH coefficient")
-    ap.add_argument("--seepage-options", action="store_true",
-                    help="renormalized diffusion correction and difference form of grad p in soil")
+    ap.add_argument("--former-forms", action="store_true",
+                    help="hydrostatic diffusion correction and symmetric grad p in soil (the defaults before session 7)")
     args = ap.parse_args(argv)
     wp.config.log_level = wp.LOG_WARNING
     g_b = G / 6
@@ -52,9 +54,8 @@ def main(argv=None):
     sc.soil.permeability, sc.soil.void_ratio = args.k, 0.9
     sc.solver.gravity, sc.solver.t_end, sc.solver.dt = [0.0, -g_b], args.t_end, 6e-5
     sc.water.sound_speed, sc.water.density_diffusion = 25.0, args.delta
-    if args.seepage_options:
-        sc.water.diffusion_correction = "renormalized"
-        sc.water.pore_pressure_gradient = "difference"
+    if args.former_forms:
+        sc.water.diffusion_correction, sc.water.pore_pressure_gradient = "hydrostatic", "symmetric"
     sc.domain.hi = [WIDTH, HEIGHT]
     for b in sc.block:
         b.lo, b.hi = ([0.0, 0.0], [WIDTH, HEIGHT]) if b.layer == "water" else ([0.0, SLAB[0]], [WIDTH, SLAB[1]])

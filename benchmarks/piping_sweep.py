@@ -46,8 +46,8 @@ def main(argv=None):
     ap.add_argument("--rigid", action="store_true", help="rigid skeleton (law = rigid): the seepage field alone")
     ap.add_argument("--stress-diffusion", type=float, default=None, help="soil stress diffusion zeta (default: the scene's)")
     ap.add_argument("--permeability", type=float, default=None, help="soil permeability k [m/s] (default: the scene's)")
-    ap.add_argument("--seepage-options", action="store_true",
-                    help="water.diffusion_correction = renormalized, water.pore_pressure_gradient = difference")
+    ap.add_argument("--former-forms", action="store_true",
+                    help="hydrostatic diffusion correction and symmetric grad p in soil (the defaults before session 7)")
     ap.add_argument("--graph", action="store_true", help="capture the step as a CUDA graph (warp >= 1.20)")
     ap.add_argument("--direct", action="store_true", help="launch every kernel directly (no graph)")
     ap.add_argument("--json", required=True)
@@ -63,9 +63,8 @@ def main(argv=None):
         sc.soil.stress_diffusion = args.stress_diffusion
     if args.permeability is not None:
         sc.soil.permeability = args.permeability
-    if args.seepage_options:
-        sc.water.diffusion_correction = "renormalized"
-        sc.water.pore_pressure_gradient = "difference"
+    if args.former_forms:
+        sc.water.diffusion_correction, sc.water.pore_pressure_gradient = "hydrostatic", "symmetric"
     sc = rechecked(sc)  # the overrides checked by name and range
     check_lattice(sc)
     ref = reference_or_nan(sc)  # nan without scipy: pass --h-start/--h-end
@@ -83,7 +82,7 @@ def main(argv=None):
     t0 = time.perf_counter()
     sim = Simulation(sc, args.device, graph=True if args.graph else False if args.direct else None)
     n_part = sum(len(v["position"]) for v in sim.frame().layers.values())
-    rec = dict(mode=args.mode, scene=args.scene, seepage_options=args.seepage_options, dx=dx, permeability=sc.soil.permeability, reference=ref,
+    rec = dict(mode=args.mode, scene=args.scene, former_forms=args.former_forms, dx=dx, permeability=sc.soil.permeability, reference=ref,
                particles=n_part, device=args.device,
                gpu=wp.get_device(args.device).name, ramp_time=args.ramp_time if args.mode == "ramp" else 0.0,
                t=[], H=[], heave=[], dmax=[], base_stress=[], base_head=[], moved=[], wall=[], steps=[])

@@ -85,11 +85,11 @@ def test_darcy_column_between_reservoirs(device, k):
     difference form of the pore-pressure gradient, THEORY section 10). At k = 1e-4 m/s the
     pore pressure settles in ~0.5 L^2/c_v = 0.09 s. Averaged over t = 0.5-0.8 s, against
     the case's 5 %: the Darcy flux in the column against k dh/L (dh the head drop from the
-    free water below the column to that above it; measured -4.2 % at k = 1e-4, -4.1 % at
+    free water below the column to that above it; measured -1.1 % at k = 1e-4, -3.8 % at
     1e-3), the head gradient inside the column against dh/L (a linear head from reservoir
-    to reservoir; -4.5 / -2.8 %), and the flux against k times that gradient (local Darcy
-    law; +0.3 / -1.3 %); the head's RMS departure from its own line < 2 % of dh (< 1.3 %).
-    At k = 1e-3 the free water above the column carries the discharge too (-3.1 %; its
+    to reservoir; -1.5 / -2.4 %), and the flux against k times that gradient (local Darcy
+    law; +0.4 / -1.5 %); the head's RMS departure from its own line < 2 % of dh (< 1 %).
+    At k = 1e-3 the free water above the column carries the discharge too (-2.7 %; its
     frames scatter by +-6 % with the reservoirs' sloshing, hence 10 %): with the hydrostatic
     diffusion correction it carried +16 % (1e-3) and 2.5 x (1e-4), mass that crossed the
     column by diffusion (benchmarks/NOTES.md, sessions 6-7)."""
@@ -152,18 +152,21 @@ def test_renormalized_density_gradient_is_exact_for_a_linear_field():
     assert err.max() < 2e-3, (err.max(), x[np.argmax(err)])
 
 
-def test_implicit_drag_is_backward_euler_across_the_soil_surface():
+@pytest.mark.parametrize("law", ["rigid", "drucker-prager"])
+def test_implicit_drag_is_backward_euler_across_the_soil_surface(law):
     """The implicit drag (kernels_coupling.drag_chi) is backward Euler for the drag
     coefficient beta S_a that each water particle feels, S_a = sum_s V_s W_as (1 inside
     soil, 0 -> 1 across its surface): with soil and water at rest and an acceleration A,
-    one step gives v = dt A/(1 + beta S dt), beta = n g/k, at every particle, in the soil,
-    across its surface and above it. S_a is checked against a brute-force sum. At k = 1e-5
+    one step gives v = dt A (1 + beta_s dt)/(1 + (beta_w S + beta_s) dt), beta_w = n g/k
+    (beta_s = n^2 rho_w g/(k rho_g (1 - n)) for a deforming skeleton, 0 for a rigid one), the
+    backward Euler of the water-soil pair, at every particle, in the soil, across its surface
+    and above it. S_a is checked against a brute-force sum. At k = 1e-5
     (beta dt ~ 28) a chi without S_a was too weak by 1 + beta dt (1 - S_a) at the surface
     (off by up to 13x here); in a Darcy column that left ~1 dx of resistance out at each face
     (k = 1e-4: +9 % flux in the periodic slab, benchmarks/NOTES.md session 7). float32: 1e-5."""
     from warpsph.smoothing import cubic_w_np
     sc = warpsph.builtin_scene("submerged-soil")
-    sc.soil.law, sc.soil.permeability = "rigid", 1e-5
+    sc.soil.law, sc.soil.permeability = law, 1e-5
     sim = Simulation(sc, "cpu", graph=False)
     sim._one_step()
     w, s = sim.state.layers["water"], sim.state.layers["soil"]
@@ -182,11 +185,17 @@ def test_implicit_drag_is_backward_euler_across_the_soil_surface():
     w.particle_velocity.zero_()
     s.particle_velocity.zero_()
     s.particle_acceleration.zero_()
+    w.pore_grad.zero_()  # no buoyancy: the soil's acceleration without drag stays 0
     w.particle_acceleration.assign(np.tile(a, (len(x), 1)))
     sim.solver.coupling.forces(sim.state, sim.state.dt)
     got = w.particle_acceleration.numpy()
-    beta = w.particle_porosity.numpy() * G / sc.soil.permeability
-    want = a[None, :] / (1.0 + beta * w.drag_weight.numpy() * dt)[:, None]
+    n = w.particle_porosity.numpy()
+    beta_w = n * G / sc.soil.permeability
+    beta_s = 0.0
+    if law != "rigid":
+        rho_g = sc.soil.particle_density / (1.0 - sc.soil.porosity)
+        beta_s = n**2 * 1000.0 * G / (sc.soil.permeability * rho_g * np.maximum(1.0 - n, 0.05))
+    want = a[None, :] * ((1.0 + beta_s * dt) / (1.0 + (beta_w * w.drag_weight.numpy() + beta_s) * dt))[:, None]
     np.testing.assert_allclose(got[inner], want[inner], rtol=1e-5, atol=1e-7)
 
 

@@ -99,8 +99,9 @@ class MaterialWater:
     def resolved(self, with_soil: bool) -> "MaterialWater":
         """A copy with the 'auto' choices made: the seepage forms (renormalized diffusion
         correction, difference form of the pore-pressure gradient) where the water shares
-        the domain with soil (Darcy within 5 % for k = 1e-2..1e-5 m/s, benchmarks/RESULTS.md),
-        the plain WCSPH forms in free water (dam break, Poiseuille)."""
+        the domain with soil (the Darcy column within 5 % at k = 1e-3 and 1e-4 m/s, not yet at
+        1e-2 and 1e-5: benchmarks/RESULTS.md), the plain WCSPH forms in free water (dam break,
+        Poiseuille)."""
         return dataclasses.replace(
             self,
             diffusion_correction=(("renormalized" if with_soil else "hydrostatic")

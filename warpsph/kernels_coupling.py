@@ -17,7 +17,7 @@ the solid volume of a soil particle, constant since grains are incompressible):
              G^p_a = sum_b V_b (p_a + p_b) grad_a W_ab (water_momentum)
     drag:    f_a<-s = -m_a chi_a V_s W_as (v_a - v_s + dt (A_a - A_s)) = -f_s<-a
 
-chi_a = beta_w/(1 + (beta_w + beta_s) S_a dt), beta_w = n g/k, beta_s = n^2 rho_w g/(k rho_d),
+chi_a = beta_w/(1 + (beta_w S_a + beta_s) dt), beta_w = n g/k, beta_s = n^2 rho_w g/(k rho_d),
 S_a = sum_s V_s W_as (+ the soil's wall particles; 1 inside soil, 0 -> 1 across a soil
 face): the backward-Euler (implicit) drag of the two-phase pair over one step, A the
 accelerations without drag (THEORY section 10). Steady Darcy flow is then exact
@@ -69,18 +69,22 @@ def cross_in_reach(plates: Plates, xa: wp.vec3, xb: wp.vec3, r2: float, hab: flo
 
 @wp.func
 def drag_chi(cp: CouplingParams, n: float, weight: float, dt: float) -> float:
-    """chi = beta_w/(1 + (beta_w + beta_s) S dt): the implicit drag coefficient [1/s] of a
+    """chi = beta_w/(1 + (beta_w S + beta_s) dt): the implicit drag coefficient [1/s] of a
     water particle with porosity n and drag weight S = sum_s V_s W_as (water_porosity).
 
     The drag on the water is -chi S (v_a - v_s + dt (A_a - A_s)) (S the weighted mean
     over its soil neighbours), so with the soil at rest
     v^(n+1) = (v^n + dt A)/(1 + beta_w S dt): backward Euler for the drag coefficient
-    beta_w S that the particle feels, exact in steady flow for any beta_w dt."""
+    beta_w S that the particle feels, exact in steady flow for any beta_w dt. The soil's
+    share beta_s is not weighted by S: a soil particle at a submerged face has water all
+    round it (its own water weight ~1), so the two shares beta_w S dt and beta_s dt of the
+    relaxation, (beta_w S + beta_s) dt/(1 + (beta_w S + beta_s) dt), add to less than 1
+    (no overshoot)."""
     bw = n * cp.g / cp.k
     bs = float(0.0)
     if cp.rigid == 0:
         bs = n * n * cp.rho_w * cp.g / (cp.k * cp.rho_g * wp.max(1.0 - n, 0.05))
-    return bw / (1.0 + (bw + bs) * weight * dt)
+    return bw / (1.0 + (bw * weight + bs) * dt)
 
 
 @wp.kernel
