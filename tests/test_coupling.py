@@ -204,10 +204,12 @@ def test_submerged_soil_at_rest(device):
     p = rho_w g (0.2 - y), and effective vertical stress sigma'_v = -gamma' (0.1 - y),
     gamma' = (G_s - 1)/(1 + e) gamma_w. Budget at H_w/dx = 40: the hydrostatic lattice
     error of the water layer alone (1 %, tests/test_water.py) for p, twice that for
-    sigma' (the soil's own geostatic error, tests/test_soil.py, on top): measured 0.20 %
-    and 1.24 % at t = 0.5 s (0.3 s damped, then free); bounds 1 % and 2 %.
+    sigma' (the soil's own geostatic error, tests/test_soil.py, on top): measured 0.17 %
+    and 1.32 % at t = 0.5 s (0.3 s damped, then free; 0.20 / 1.24 % with the former
+    hydrostatic / symmetric forms); bounds 1 % and 2 %. Largest displacement 28 um
+    (5.7 um with the former forms), bound 0.05 dx.
     The soil surface, where n jumps from 0.375 to 1, has the same budget: mean p in
-    the 2 dx band below it within 1 % (measured -0.3 %; it was -3.1 % when the
+    the 2 dx band below it within 1 % (measured -0.15 %; it was -3.1 % when the
     water's p grad n came from the soil kernel rather than from the water's own
     sampling of n, THEORY section 10)."""
     sc = warpsph.builtin_scene("submerged-soil")
@@ -232,9 +234,10 @@ def test_sheet_pile_seepage_head_field(device):
     independent Laplace solution of the same geometry (warpsph.seepage). The head is
     normalised by the reservoirs' measured heads, phi = (h - h_d)/(h_u - h_d) with
     h = p/(rho_w g) + y; the reference has the plate's 5 mm thickness. Measured at dx = 5 mm
-    (D/dx = 15): RMS of phi - phi_ref over the pore water 2.28 % at t = 0.3 s, 2.31 % at
-    0.4 s, tip head 0.515 against 0.501 at 0.3 s; the mean head on the base of Terzaghi's
-    prism (what sets the critical head) 0.330 against 0.323 (+2.0 %). (Before the plate
+    (D/dx = 15): RMS of phi - phi_ref over the pore water 0.60 % at t = 0.3 s, 0.75 % at
+    0.4 s, tip head 0.479 against 0.501 at 0.3 s; the mean head on the base of Terzaghi's
+    prism (what sets the critical head) 0.316 against 0.322 (-1.9 %). (With the former
+    hydrostatic / symmetric forms: RMS 2.28 %, tip 0.515, prism head 0.330. Before the plate
     ghosts past the far face were hidden from particles below the tip: RMS 1.57 %, tip
     0.478, prism head 0.305, -5.5 %.) Bounds: RMS 3 %, tip head within 0.05, prism head
     within 0.03 (the field's RMS bound)."""
