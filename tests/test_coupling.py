@@ -128,6 +128,16 @@ def test_seepage_forms_are_chosen_by_whether_the_scene_has_soil(scene, correctio
     assert Simulation(sc, "cpu", graph=False).model.layers["water"].material.diffusion_correction == "hydrostatic"
 
 
+def test_difference_form_without_soil_is_refused_by_the_builder_too():
+    """The API path (ModelBuilder, no scene file) gives the scene check's error."""
+    from warpsph.params import ConfigError
+    b = ModelBuilder(2, 0.01, (0, 0), (0.1, 0.1), gravity=(0.0, -G))
+    b.add_water(MaterialWater(sound_speed=10.0, pore_pressure_gradient="difference"))
+    b.add_block("water", (0, 0), (0.1, 0.05))
+    with pytest.raises(ConfigError, match="pore_pressure_gradient = 'difference'.*no soil"):
+        b.finalize("cpu")
+
+
 def test_renormalized_density_gradient_is_exact_for_a_linear_field():
     """water_density_gradient (the renormalized diffusion correction, Antuono et al. 2010)
     returns the gradient of a linear intrinsic density exactly, at the free surface, the

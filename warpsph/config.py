@@ -101,7 +101,11 @@ class MaterialWater:
         correction, difference form of the pore-pressure gradient) where the water shares
         the domain with soil (the Darcy column within 5 % at k = 1e-3 and 1e-4 m/s, not yet at
         1e-2 and 1e-5: benchmarks/RESULTS.md), the plain WCSPH forms in free water (dam break,
-        Poiseuille)."""
+        Poiseuille). 'difference' without soil is a ConfigError (it acts on pore water only;
+        the scene check says the same for scene files)."""
+        if not with_soil and self.pore_pressure_gradient == "difference":
+            raise ConfigError("water.pore_pressure_gradient = 'difference': acts on pore water only, and the "
+                              "model has no soil layer; use 'symmetric' or 'auto' (the default)")
         return dataclasses.replace(
             self,
             diffusion_correction=(("renormalized" if with_soil else "hydrostatic")

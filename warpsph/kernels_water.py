@@ -122,13 +122,20 @@ def smoothing_length(space: Space, wat: WaterParams, m: float, rho: float) -> fl
 
 
 @wp.func
-def moment_solve(mom: wp.mat33, g: wp.vec3, dim: int, fallback: wp.vec3) -> wp.vec3:
-    """M^-1 g for a renormalised gradient (Randles & Libersky 1996), M the moment matrix
-    sum_b V_b x_ba (x) grad_a W_ab (identity on a full support); in 2-D its unused z row is
-    set to 1. ``fallback`` where |det M| <= 0.05 (a splash, a particle nearly alone)."""
+def moment_matrix(mom: wp.mat33, dim: int) -> wp.mat33:
+    """The moment matrix M = sum_b V_b x_ba (x) grad_a W_ab (identity on a full support),
+    with its unused z row set to 1 in 2-D."""
     m = mom
     if dim == 2:
         m[2, 2] = 1.0
+    return m
+
+
+@wp.func
+def moment_solve(mom: wp.mat33, g: wp.vec3, dim: int, fallback: wp.vec3) -> wp.vec3:
+    """M^-1 g for a renormalised gradient (Randles & Libersky 1996), M = moment_matrix(mom);
+    ``fallback`` where |det M| <= 0.05 (a splash, a particle nearly alone)."""
+    m = moment_matrix(mom, dim)
     if wp.abs(wp.determinant(m)) > 0.05:
         return wp.inverse(m) * g
     return fallback
@@ -140,15 +147,13 @@ SUPPORT_DET_HI = wp.constant(0.9)
 
 @wp.func
 def support_weight(mom: wp.mat33, dim: int) -> float:
-    """0 -> 1 as |det M| of the moment matrix (1 on a full support) rises from SUPPORT_DET_LO
-    to SUPPORT_DET_HI: 0 at a free surface (half a support: det M ~ 0.5), 1 in the bulk and
-    next to walls (their ghosts fill the support). The difference form of grad p is tapered
-    off with it: at a free surface it is unstable (dx = 1 cm, 2 dx of water over sand:
-    7 m/s within 0.025 s, particles out of the box at 0.1 s)."""
-    m = mom
-    if dim == 2:
-        m[2, 2] = 1.0
-    return wp.clamp((wp.abs(wp.determinant(m)) - SUPPORT_DET_LO) / (SUPPORT_DET_HI - SUPPORT_DET_LO), 0.0, 1.0)
+    """0 -> 1 as |det M| (M = moment_matrix(mom), 1 on a full support) rises from
+    SUPPORT_DET_LO to SUPPORT_DET_HI: 0 at a free surface (half a support: det M ~ 0.5), 1 in
+    the bulk and next to walls (their ghosts fill the support). The difference form of grad p
+    is tapered off with it: at a free surface it is unstable (dx = 1 cm, 2 dx of water over
+    sand: 7 m/s within 0.025 s, particles out of the box at 0.1 s)."""
+    det = wp.abs(wp.determinant(moment_matrix(mom, dim)))
+    return wp.clamp((det - SUPPORT_DET_LO) / (SUPPORT_DET_HI - SUPPORT_DET_LO), 0.0, 1.0)
 
 
 @wp.kernel
