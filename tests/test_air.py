@@ -207,16 +207,13 @@ def test_surface_tension_gives_the_laplace_pressure_jump():
 
 
 def test_air_scene_input_errors():
-    """Bad air input is a ConfigError naming the field before any kernel runs: a scene with air
-    and soil (not supported yet), a soil block with a top pressure or carve, a negative surface
-    tension, an air density of 0."""
+    """Bad air input is a ConfigError naming the field before any kernel runs: a soil block with a
+    top pressure or carve, a negative surface tension, an air density of 0."""
     from warpsph.config import load_scene
     from warpsph.params import ConfigError
     from warpsph.scenes import builtin_text
 
     text = builtin_text("air-pocket")
-    with pytest.raises(ConfigError, match="air: a scene with air and soil"):
-        load_scene(text + '\n[soil]\nyoungs_modulus = 1e7\n', is_text=True)
     with pytest.raises(ConfigError, match="surface_tension"):
         load_scene(text.replace("viscosity = 1.5e-5", "viscosity = 1.5e-5\nsurface_tension = -1.0"), is_text=True)
     with pytest.raises(ConfigError, match="density"):

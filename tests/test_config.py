@@ -21,7 +21,7 @@ from warpsph import ConfigError, builtin_names, builtin_scene, load_scene, scene
 from warpsph.config import Scene, scene_from_dict
 from warpsph.scenes import builtin_text
 
-BUILTIN = ["air-pocket", "cohesive-block", "column-collapse", "dam-break", "darcy-column", "darcy-reservoirs", "geostatic",
+BUILTIN = ["air-escape", "air-pocket", "cohesive-block", "column-collapse", "dam-break", "darcy-column", "darcy-reservoirs", "geostatic",
            "hydrostatic", "poiseuille", "rising-bubble", "sheet-pile-dense", "sheet-pile-loose", "sheet-pile-seepage", "still-water",
            "submerged-soil", "upward-seepage"]
 

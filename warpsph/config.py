@@ -381,8 +381,6 @@ class Scene:
                 raise ConfigError(f"wall[{i}].kind = 'polyline': only in 2-D scenes")
         if not self.block:
             raise ConfigError("block: the scene has no particle blocks")
-        if self.air is not None and self.soil is not None:
-            raise ConfigError("air: a scene with air and soil is not supported yet (air in the pores: issue 5)")
         if self.water is not None and self.soil is None and self.water.pore_pressure_gradient == "difference":
             raise ConfigError(f"water.pore_pressure_gradient = {self.water.pore_pressure_gradient!r}: acts on pore "
                               "water only, and the scene has no [soil]; use 'symmetric' or 'auto' (the default)")

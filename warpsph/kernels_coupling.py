@@ -47,9 +47,9 @@ class CouplingParams:
 
     solid_volume: float  # v_s = (1 - n0) m_s / rho_s0, solid volume of one soil particle [m^d]
     soil_mass: float  # m_s [kg]
-    rho_w: float  # water reference density [kg/m^3]
+    rho_w: float  # the pore fluid's reference density (water, or air) [kg/m^3]
     rho_g: float  # grain density G_s rho_w [kg/m^3]
-    k: float  # hydraulic conductivity [m/s]
+    k: float  # the soil's conductivity for this fluid (water: k; air: k_a, solver_coupling) [m/s]
     g: float  # G_STANDARD
     rigid: int  # 1: the soil does not move (beta_s = 0)
     n_min: float  # floor on the porosity at a water particle

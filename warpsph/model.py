@@ -95,7 +95,8 @@ class Model:
     def state(self) -> "State":
         """A fresh State holding the initial particle data."""
         phases = {m.phase for m in self.layers.values()}
-        coupled = PHASE_WATER in phases and PHASE_SOIL in phases  # only then the water keeps pore_grad
+        # only then the fluids keep pore_grad (water, air: each a pore fluid of the soil)
+        coupled = PHASE_SOIL in phases and bool(phases & {PHASE_WATER, PHASE_AIR})
         layers = {}
         for name, lm in self.layers.items():
             layers[name] = LayerState.create(lm, self.walls_of(name).count, self.device, coupled,

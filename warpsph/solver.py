@@ -18,13 +18,14 @@ Layer interactions (who sums over whom in each pass):
     porosity          walls, water  soil (n at wall particles, then n at water)
     wall ghosts       walls         each layer, for its own ghost values (Adami 2012)
     momentum          each layer    its own layer, walls (its ghost values)
-    coupling          soil          water, water's wall ghosts (buoyancy, implicit drag)
-                      water         soil, walls standing for soil (implicit drag)
-    interface         water, air    the other fluid (continuity rate, pressure, viscosity)
+    interface         water, air    the other fluid (continuity rate, pressure, viscosity;
+                                    in soil also the pore-pressure gradient)
+    coupling          soil          each pore fluid, its wall ghosts (buoyancy, implicit drag)
+                      water, air    soil, walls standing for soil (implicit drag)
 
-The porosity and coupling passes run only in a scene with both water and soil
-(solver_coupling.Coupling, kernels_coupling), the interface passes only in one with
-water and air (solver_interface.Interface, kernels_interface).
+The porosity and coupling passes run only in a scene with soil and a fluid, once per pore
+fluid (solver_coupling.Coupling, kernels_coupling: water, then air), the interface passes
+only in one with water and air (solver_interface.Interface, kernels_interface).
 """
 
 from __future__ import annotations
@@ -65,28 +66,32 @@ class Solver:
         self.limits = wp.array(np.array(limits, np.float32), dtype=float, device=dev)
         self.t_stop = wp.array(np.array([np.inf]), dtype=wp.float64, device=dev)
         self._zero_dt = wp.zeros(1, dtype=wp.float32, device=dev)
-        self.coupling = None
+        self.couplings = []  # one per pore fluid: water first, then air
         self.interface = None
         phase = lambda ph: [lay for lay in self.layers if lay.layer.phase == ph]
         waters, soils, airs = phase(PHASE_WATER), phase(PHASE_SOIL), phase(PHASE_AIR)
         if airs:
             if len(airs) > 1 or len(waters) > 1:
                 raise ConfigError(f"layers: one air and one water layer at most, got {len(airs)} and {len(waters)}")
-            if soils:
-                raise ConfigError("air: a scene with air and soil is not supported yet (air in the pores: issue 5)")
             if config.density == "summation":
                 raise ConfigError("solver.density = 'summation': not available with air in the scene "
                                   "(use 'continuity')")
             if waters:
                 self.interface = Interface(model, waters[0], airs[0])
-        if waters and soils:
+        if (waters or airs) and soils:
             if len(waters) > 1 or len(soils) > 1:
                 raise ConfigError("layers: coupling supports one water and one soil layer, got "
                                   f"{len(waters)} and {len(soils)}")
             if config.density == "summation":
                 raise ConfigError("solver.density = 'summation': not available with soil in the scene "
                                   "(use 'continuity')")
-            self.coupling = Coupling(model, waters[0], soils[0])
+            self.couplings = [Coupling(model, fluid, soils[0]) for fluid in waters + airs]
+
+    @property
+    def coupling(self) -> Coupling | None:
+        """The first soil-fluid coupling (the water's, or the air's in a scene without water);
+        None without soil or without fluid."""
+        return self.couplings[0] if self.couplings else None
 
     @property
     def support(self) -> float:
@@ -107,16 +112,20 @@ class Solver:
         """The passes at the new positions x^(n+1), velocities v^(n+1/2)."""
         for lay in self.layers:  # neighbour grids at x^(n+1)
             lay.build_grid(so)
-        if self.coupling is not None:  # porosity at the water particles from the soil
-            self.coupling.porosity(so)
+        for cpl in self.couplings:  # porosity at the fluid particles from the soil
+            cpl.porosity(so)
         if self.interface is None:
             for lay in self.layers:  # rho^(n+1) (eq. 4); water: p = EOS(rho/n); soil: sigma^(n+1) (eq. 7 + law)
                 lay.density(so, dt)
-        else:  # water and air: both rates, the cross-phase parts, then both updates
+        else:  # water and air: both rates, the cross-phase parts, then both updates (soil: as above)
+            fluids = [lay for lay in self.layers if lay.layer.phase != PHASE_SOIL]
             for lay in self.layers:
-                lay.density_rate(so)
+                if lay.layer.phase == PHASE_SOIL:
+                    lay.density(so, dt)
+                else:
+                    lay.density_rate(so)
             self.interface.rates(so)
-            for lay in self.layers:
+            for lay in fluids:
                 lay.density_update(so, dt)
         self._forces(so, dt)
 
@@ -128,8 +137,8 @@ class Solver:
             lay.momentum(so)
         if self.interface is not None:  # water-air pressure and viscous forces
             self.interface.forces(so)
-        if self.coupling is not None:
-            self.coupling.forces(so, dt)
+        for cpl in self.couplings:  # water's drag and buoyancy on the soil, then the air's
+            cpl.forces(so, dt)
 
     def initialize(self, state: State):
         """Accelerations and the first time step at the current state (t = 0 or a restart).
@@ -141,18 +150,19 @@ class Solver:
         coupling the forces are evaluated again with that first dt (the implicit
         drag depends on it). Allocates: call it before any graph capture.
         """
-        if self.coupling is not None and not state.initialized:
+        if self.couplings and not state.initialized:
             for lay in self.layers:
                 lay.build_grid(state)
-            self.coupling.porosity(state)
-            self.coupling.apply_initial_porosity(state)
+            for cpl in self.couplings:
+                cpl.porosity(state)
+                cpl.apply_initial_porosity(state)
         state.initialized = True
         self._evaluate(state, self._zero_dt)
         self.stats.zero_()
         for lay in self.layers:  # max |v|, |a| (a kick with dt = 0)
             lay.kick(state, self.stats, self._zero_dt)
         self._advance_time(state, state)
-        if self.coupling is not None:
+        if self.couplings:
             self._forces(state, state.dt)
 
     def prepare_capture(self) -> bool:

@@ -1,10 +1,12 @@
-"""Driver of the soil-water coupling passes (kernels_coupling; METHOD.md section 4).
+"""Driver of the soil-fluid coupling passes (kernels_coupling; METHOD.md section 4).
 
-Cross-layer sums are blocked by the plates the water sees (a soil-only screen lets
+One :class:`Coupling` per pore fluid: water, and air where the scene has it (the same
+passes with the air's density and conductivity k_a, docs/THEORY.md section 12).
+Cross-layer sums are blocked by the plates the fluid sees (a soil-only screen lets
 the water below it push on the soil above it, as the water's own sums do).
 
 The solver calls :meth:`Coupling.porosity` after the neighbour grids are built
-(the water's pore pressure needs n), and :meth:`Coupling.forces` after both
+(the fluid's pore pressure needs n), and :meth:`Coupling.forces` after both
 layers' momentum passes (the implicit drag needs their accelerations).
 """
 
@@ -13,18 +15,36 @@ from __future__ import annotations
 import warp as wp
 
 from . import kernels_coupling as kcp
+from .config import MaterialAir
 from .model import Model, State
+
+WATER_KINEMATIC_VISCOSITY = 1.0e-6
+"""nu_w [m^2/s] in the definition of the soil's hydraulic conductivity k (water at 20 C):
+the intrinsic permeability is kappa = k nu_w/g."""
+
+
+def fluid_conductivity(soil_k: float, fluid) -> float:
+    """The soil's conductivity [m/s] for a pore fluid: k for water; for air
+    k_a = kappa rho_a g/mu_a = k nu_w/nu_a (METHOD.md section 4, kappa = k mu_w/(rho_w g)),
+    with nu_w = WATER_KINEMATIC_VISCOSITY and nu_a the air's kinematic viscosity (e.g.
+    1.5e-5 m^2/s: k_a = k/15)."""
+    if isinstance(fluid, MaterialAir):
+        if fluid.viscosity <= 0.0:
+            raise ValueError("air.viscosity = 0: the air's conductivity in soil k nu_w/nu_a needs nu_a > 0")
+        return soil_k * WATER_KINEMATIC_VISCOSITY / fluid.viscosity
+    return soil_k
 
 
 class Coupling:
-    """Couples one water layer with one soil layer.
+    """Couples one pore-fluid layer (water or air) with one soil layer.
 
     Args:
         model: the model.
-        water, soil: the two layers' solvers (``WaterLayerSolver``, ``SoilLayerSolver``).
+        water, soil: the two layers' solvers (``WaterLayerSolver`` for the fluid, water or
+            air, and ``SoilLayerSolver``). ``water`` names the pore fluid whatever it is.
     """
 
-    N_MIN = 0.05  # floor on the porosity at a water particle
+    N_MIN = 0.05  # floor on the porosity at a fluid particle
 
     def __init__(self, model: Model, water, soil):
         self.model = model
@@ -38,7 +58,7 @@ class Coupling:
         cp.soil_mass = soil.layer.particle_mass
         cp.rho_w = water.layer.material.density
         cp.rho_g = rho_s0 / (1.0 - n0)
-        cp.k = mat.permeability
+        cp.k = fluid_conductivity(mat.permeability, water.layer.material)
         cp.g = kcp.G_STANDARD
         cp.rigid = int(mat.law == "rigid")
         cp.n_min = self.N_MIN

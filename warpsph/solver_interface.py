@@ -48,7 +48,8 @@ class Interface:
 
     def forces(self, so: State):
         """Each fluid's acceleration += the other fluid's pressure and viscous force and, with
-        surface tension, the continuum surface force (in place)."""
+        surface tension, the continuum surface force (in place); in soil each fluid's
+        pore-pressure gradient += the other's part (before the coupling reads it)."""
         m = self.model
         for a, b in self.pairs:
             la, lb = so.layers[a.name], so.layers[b.name]
@@ -56,8 +57,9 @@ class Interface:
                       inputs=[m.space, self.plates, a.grid.id, la.particle_position, la.particle_velocity,
                               la.particle_density, la.particle_pressure, la.particle_h, a.params.mu,
                               b.grid.id, lb.particle_position, lb.particle_velocity, lb.particle_density,
-                              lb.particle_pressure, lb.particle_h, lb.particle_mass, b.params.mu],
-                      outputs=[la.particle_acceleration])
+                              lb.particle_pressure, lb.particle_h, lb.particle_mass, b.params.mu,
+                              la.particle_porosity, lb.particle_porosity],
+                      outputs=[la.particle_acceleration, la.pore_grad])
         if self.sigma > 0.0:
             for a, b in self.pairs:
                 la, lb = so.layers[a.name], so.layers[b.name]
