@@ -9,7 +9,8 @@ arrays) equal the reference's bit for bit; the tolerance is zero. Scenes are cut
 to a few hundred steps: water (hydrostatic, dam-break), water in soil
 (submerged-soil, its damping ended by the speed switch mid-run) and a sheet pile
 with head-controlled reservoirs moving water and damping ended by time
-(sheet-pile-loose at its dx of 5 mm, which piping.check_lattice allows).
+(sheet-pile-loose at its dx of 5 mm, which piping.check_lattice allows), and the three
+layers of air-escape.
 """
 
 import os
@@ -117,6 +118,23 @@ def test_resume_equals_uninterrupted_coupled_with_reservoirs(tmp_path):
     run, final = _assert_same_output(a, b, "sheet-pile-loose", 4)
     assert final.arrays["reservoir/moved"][0] > stopped.arrays["reservoir/moved"][0] > 0.0  # water was moved
     assert run.ledgers["water"]["in"][-1] == final.arrays["reservoir/moved"][0]
+
+
+def test_resume_equals_uninterrupted_three_layers(tmp_path):
+    """air-escape at dx = 1 cm (water, air and rigid soil: both soil couplings and the interface
+    pairs in the pores), 4 frames (~130 steps): stopped after frame 2 and resumed, every frame, the
+    ledgers of the three layers and the final state equal the uninterrupted run's bit for bit."""
+    def scene():
+        sc = _scene("air-escape", 0.004, 4, every=600.0)
+        sc.solver.dx = 0.01
+        return sc
+
+    a, b = str(tmp_path / "a"), str(tmp_path / "b")
+    Simulation(scene(), "cpu").run(out_dir=a, progress=False)
+    Simulation(scene(), "cpu").run(out_dir=b, progress=False, stop_after_frame=2)
+    Simulation.resume(b).run(progress=False)
+    run, _ = _assert_same_output(a, b, "air-escape", 4)
+    assert sorted(run.layers) == ["air", "soil", "water"]
 
 
 def test_resume_mid_frame_drops_later_frames(tmp_path, monkeypatch):

@@ -57,3 +57,15 @@ def test_a_scene_builds_and_launches_only_its_layers(scene, layers, modules):
     extra = {frozenset({"water", "soil"}): 6, frozenset({"water", "air"}): 4}.get(frozenset(layers), 0)
     expected = 6 * len(layers) + 1 + extra
     assert sum(count.values()) == expected, dict(count)
+
+
+def test_three_layers_launch_each_coupling_once_per_fluid():
+    """air-escape (water and air in rigid soil): the 6 passes of each fluid, the time update, the
+    water's density-gradient pass, the rigid soil's 3 coupling passes once per pore fluid (wall and
+    fluid porosity, the fluid's drag; a rigid skeleton has no stress, momentum or kick pass, and takes
+    no drag or buoyancy) and the 4 interface passes: 12 + 1 + 1 + 6 + 4 = 24 launches."""
+    sim, count = _launches_per_step("air-escape")
+    assert set(sim.state.layers) == {"water", "air", "soil"}
+    assert {mod for mod, _ in count} == {"kernels_water", "kernels_coupling", "kernels_interface", "kernels_common"}
+    assert count[("kernels_coupling", "water_drag")] == 2 and count[("kernels_interface", "interface_force")] == 2
+    assert sum(count.values()) == 24, dict(count)
