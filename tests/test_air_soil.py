@@ -34,7 +34,7 @@ def test_three_layer_momentum_is_conserved_periodic_box():
     the soil's buoyancy (docs/THEORY.md section 12). So the total momentum of the three layers stays
     at its start to float32 round-off after 200 steps (bound 1e-6 of sum m|v|), while each layer's
     own momentum changes by far more. Leaving the interface pairs' p grad n part out (their G^p part
-    kept) drifts by 1.9e-3 of sum m|v|; with them, 1.5e-8."""
+    kept) drifts by 2.0e-3 of sum m|v|; with them, 2.3e-8."""
     dx, L = 0.01, 0.2
     b = ModelBuilder(2, dx, [0.0, 0.0], [L, L], gravity=(0.0, 0.0), periodic=[True, True])
     b.add_water(MaterialWater(sound_speed=10.0, viscosity=1e-4, artificial_viscosity=0.1, density_diffusion=0.1,

@@ -99,35 +99,37 @@ def interface_force(
 ):
     """The other fluid's pressure and viscous force on a (added in place):
 
-        dv_a/dt += -(1/rho_a) sum_b V_b 2 P~_ab grad_a W_ab                       (Colagrossi & Landrini 2003)
+        dv_a/dt += -(1/rho_a) sum_b V_b (n_a + n_b) p~_ab grad_a W_ab                 (Colagrossi & Landrini 2003)
                    + (1/rho_a) sum_b V_b 2 mu_ab x_ab.grad_a W_ab/(r^2+eta^2) v_ab  (Morris et al. 1997)
 
-    P~_ab = (rho_b P_a + rho_a P_b)/(rho_a + rho_b) (Hu & Adams 2006): across a 1000:1 jump, the
+    p~_ab = (rho_b p_a + rho_a p_b)/(rho_a + rho_b) (Hu & Adams 2006): across a 1000:1 jump, the
     lighter phase's pressure, so the air does not feel the water's hydrostatic gradient within a
     kernel of the interface (docs/THEORY.md section 11). mu_ab = 2 mu_a mu_b/(mu_a + mu_b) (harmonic
-    mean: the shear stress is continuous). m_a dv_a/dt from b is -2 V_a V_b P~_ab grad_a W_ab,
-    antisymmetric in a and b: the pair conserves momentum.
+    mean: the shear stress is continuous). m_a dv_a/dt from b is -V_a V_b (n_a + n_b) p~_ab grad_a W_ab,
+    antisymmetric in a and b: the pair conserves momentum. n = 1 outside soil (2 p~_ab: the
+    free-fluid form).
 
     In soil both fluids are pore fluids (docs/THEORY.md section 12): rho is the apparent density
-    n rho_f and P = n p the apparent pressure, as in the fluids' own sums (kernels_water.
-    water_momentum), so the pair force is -n grad p per unit mixture volume (n = 1 outside soil:
-    the free-fluid form). In a scene with soil (pore_grad_a not empty) the pairs also carry the
-    other fluid's part of the two porosity sums of water_momentum,
+    n rho_f, and in a scene with soil (pore_grad_a not empty) the pairs also carry the other fluid's
+    part of the two porosity sums of water_momentum,
 
-        dv_a/dt += (p_a/rho_a) sum_b V_b (n_b - n_a) grad_a W_ab,   G^p_a += sum_b V_b (p_a + p_b) grad_a W_ab,
+        dv_a/dt += (p_a/rho_a) sum_b V_b (n_b - n_a) grad_a W_ab,   G^p_a += sum_b V_b (p_a + p_b) grad_a W_ab.
 
-    the first the cross pairs' share of -n grad p = -grad(n p) + p grad n, the second its reaction
-    on the soil (kernels_coupling.soil_coupling's buoyancy, a sum over fluid-fluid-soil triples, is
-    the exact reaction for any symmetric set of pairs, these both ways included: docs/THEORY.md
-    section 12), so the soil sees the whole pore-pressure gradient at a water-air interface in the
-    pores, not the one-sided sum of a's own fluid (2 p_a/h too large there), and momentum stays exact."""
+    The pair's (n_a + n_b) makes the two pressure sums together -(2 n_a p/rho_a) sum_b V_b grad_a W_ab
+    for a uniform p: no force where n varies and p does not, as in the fluids' own sums (with
+    2 n_b p_b or 2 n_a p_a instead, a spurious -/+ p grad n remained, the soil lattice's porosity
+    ripple acting on the light air). The second sum is its reaction on the soil
+    (kernels_coupling.soil_coupling's buoyancy, a sum over fluid-fluid-soil triples, is the exact
+    reaction for any symmetric set of pairs, these both ways included: docs/THEORY.md section 12), so
+    the soil sees the whole pore-pressure gradient at a water-air interface in the pores, not the
+    one-sided sum of a's own fluid (2 p_a/h too large there), and momentum stays exact."""
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid_a, tid)
     xi = x_a[i]
     vi = v_a[i]
     hi = h_a[i]
     pi = p_a[i]
-    Pi = n_a[i] * pi
+    ni = n_a[i]
     rhoi = rho_a[i]
     coupled = pore_grad_a.shape[0] > 0
     gp = wp.vec3(0.0)
@@ -150,12 +152,12 @@ def interface_force(
             rj = rho_b[j]
             vol = m_b[j] / rj
             pj = p_b[j]
-            pab = (rj * Pi + rhoi * n_b[j] * pj) / (rhoi + rj)  # Hu & Adams (2006): the lighter phase's pressure
+            pab = (rj * pi + rhoi * pj) / (rhoi + rj)  # Hu & Adams (2006): the lighter phase's pressure
             xgw = r2 * f / (r2 + 0.01 * hab * hab)
-            a += (-vol * 2.0 * pab * f) * d + (vol * 2.0 * mu * xgw) * (vi - v_b[j])
+            a += (-vol * (ni + n_b[j]) * pab * f) * d + (vol * 2.0 * mu * xgw) * (vi - v_b[j])
             if coupled:
                 gp += (vol * (pi + pj) * f) * d
-                a += (pi * vol * (n_b[j] - n_a[i]) * f) * d
+                a += (pi * vol * (n_b[j] - ni) * f) * d
     acc_a[i] = acc_a[i] + a / rho_a[i]
     if coupled:
         pore_grad_a[i] = pore_grad_a[i] + gp
@@ -240,3 +242,4 @@ def surface_tension(
         return
     div = float(space.dim) * s[0] / (-s[1])
     acc_a[i] = acc_a[i] + (-sigma * div / rho_a[i]) * n_a[i]
+
