@@ -39,7 +39,7 @@ def run(dx: float, t_end: float, samples: int, k: float, device: str) -> dict:
         radius = (sc.block[2].hi[0] - sc.block[2].lo[0]) / 2
         top, bottom = first & (xw[:, 1] > c[1] + radius / 2), first & (xw[:, 1] < c[1] - radius / 2)
         row = dict(t=t, y=float(c[1]), v=float(a.particle_velocity.numpy()[:, 1].mean()),
-                   p_air=float(a.particle_pressure.numpy().mean()), p_hyd_centroid=1000.0 * 9.81 * (0.3 - c[1]),
+                   p_air=float(a.particle_pressure.numpy().mean()), p_hyd_centroid=float(1000.0 * 9.81 * (0.3 - c[1])),
                    p_water_top=float(pw[top].mean()), p_water_bottom=float(pw[bottom].mean()),
                    wall_s=time.perf_counter() - t0)
         rows.append(row)
