@@ -117,8 +117,6 @@ def rising_bubble(dx: float = 0.025, t_end: float = 3.0, samples: int = 60, devi
     Both start hydrostatic from the lid. The rise velocity is the mean vertical velocity of the air
     particles and the centroid their mean height (equal volumes on one lattice: the area-weighted
     means of the benchmark)."""
-    import time
-
     from .config import rechecked
     from .scenes import builtin_scene
     from .simulation import Simulation
@@ -129,16 +127,30 @@ def rising_bubble(dx: float = 0.025, t_end: float = 3.0, samples: int = 60, devi
     sc.water.sound_speed = sound_speed
     sc.air.sound_speed = float(sound_speed * np.sqrt(sc.water.density / sc.air.density * sc.air.gamma
                                                      / sc.water.gamma))
-    sim = Simulation(rechecked(sc), device)
+    return track_air(Simulation(rechecked(sc), device), t_end, samples, progress)
+
+
+def track_air(sim, t_end: float, samples: int, progress=None, from_start: bool = False) -> BubbleRise:
+    """Advance ``sim`` to t_end, sampling the air layer's centroid height (mean of its particles:
+    one lattice, equal volumes) and mean vertical velocity at ``samples`` equal steps (and at its
+    start time if ``from_start``); ``progress(t, y, v)`` after each sample."""
+    import time
+
     times, ys, vs = [], [], []
     t0 = time.perf_counter()
+
+    def sample(t):
+        air = sim.state.layers["air"]
+        times.append(t)
+        ys.append(float(air.particle_position.numpy()[:, 1].mean()))
+        vs.append(float(air.particle_velocity.numpy()[:, 1].mean()))
+
+    if from_start:
+        sample(sim.state.time_host())
     for k in range(1, samples + 1):
         t = t_end * k / samples
         sim.advance_to(t)
-        air_state = sim.state.layers["air"]
-        times.append(t)
-        ys.append(float(air_state.particle_position.numpy()[:, 1].mean()))
-        vs.append(float(air_state.particle_velocity.numpy()[:, 1].mean()))
+        sample(t)
         if progress is not None:
             progress(t, ys[-1], vs[-1])
     return BubbleRise(np.asarray(times), np.asarray(ys), np.asarray(vs), sim.model.particle_count,

@@ -15,11 +15,9 @@ the air inside moves at U too. Far from walls; a wall at distance L changes U by
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
-from .bubble import BubbleRise
+from .bubble import BubbleRise, track_air
 
 
 def darcy_rise_speed(k: float, porosity: float, rho_w: float, rho_a: float, nu_w: float, nu_a: float) -> float:
@@ -47,24 +45,7 @@ def air_escape(dx: float = 0.005, t_end: float = 1.0, samples: int = 20, device:
     sc = scene if scene is not None else builtin_scene("air-escape")
     sc.solver.dx = dx
     sc.solver.t_end = t_end
-    sim = Simulation(rechecked(sc), device)
-    times, ys, vs = [], [], []
-    t0 = time.perf_counter()
-    air = sim.state.layers["air"]
-    times.append(0.0)
-    ys.append(float(air.particle_position.numpy()[:, 1].mean()))
-    vs.append(0.0)
-    for k in range(1, samples + 1):
-        t = t_end * k / samples
-        sim.advance_to(t)
-        air = sim.state.layers["air"]
-        times.append(t)
-        ys.append(float(air.particle_position.numpy()[:, 1].mean()))
-        vs.append(float(air.particle_velocity.numpy()[:, 1].mean()))
-        if progress is not None:
-            progress(t, ys[-1], vs[-1])
-    return BubbleRise(np.asarray(times), np.asarray(ys), np.asarray(vs), sim.model.particle_count,
-                      sim.state.step, time.perf_counter() - t0)
+    return track_air(Simulation(rechecked(sc), device), t_end, samples, progress, from_start=True)
 
 
 def darcy_pocket_reference(width: float, soil_top: float, water_top: float, center, radius: float, k: float,
