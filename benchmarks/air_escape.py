@@ -26,6 +26,10 @@ def run(dx: float, t_end: float, samples: int, k: float, device: str) -> dict:
     sc.solver.dx, sc.solver.t_end, sc.soil.permeability = dx, t_end, k
     u0, u_ref = scene_rise_speed(sc), scene_pocket_reference(sc, cells=20)
     sim = Simulation(rechecked(sc), device)
+    pocket = next(b for b in sc.block if b.layer == "air")
+    radius = (pocket.hi[0] - pocket.lo[0]) / 2
+    water_top = max(b.hi[1] for b in sc.block if b.layer == "water")
+    g = -sc.solver.gravity[1]
     rows, t0 = [], time.perf_counter()
     for j in range(1, samples + 1):
         t = t_end * j / samples
@@ -36,10 +40,9 @@ def run(dx: float, t_end: float, samples: int, k: float, device: str) -> dict:
         ra = np.linalg.norm(xa - c, axis=1).max()
         xw, pw = w.particle_position.numpy()[:, :2], w.particle_pressure.numpy()
         first = np.linalg.norm(xw - c, axis=1) < ra + 1.5 * dx
-        radius = (sc.block[2].hi[0] - sc.block[2].lo[0]) / 2
         top, bottom = first & (xw[:, 1] > c[1] + radius / 2), first & (xw[:, 1] < c[1] - radius / 2)
         row = dict(t=t, y=float(c[1]), v=float(a.particle_velocity.numpy()[:, 1].mean()),
-                   p_air=float(a.particle_pressure.numpy().mean()), p_hyd_centroid=float(1000.0 * 9.81 * (0.3 - c[1])),
+                   p_air=float(a.particle_pressure.numpy().mean()), p_hyd_centroid=float(sc.water.density * g * (water_top - c[1])),
                    p_water_top=float(pw[top].mean()), p_water_bottom=float(pw[bottom].mean()),
                    wall_s=time.perf_counter() - t0)
         rows.append(row)

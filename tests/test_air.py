@@ -208,7 +208,8 @@ def test_surface_tension_gives_the_laplace_pressure_jump():
 
 def test_air_scene_input_errors():
     """Bad air input is a ConfigError naming the field before any kernel runs: a soil block with a
-    top pressure or carve, a negative surface tension, an air density of 0."""
+    top pressure or carve, a negative surface tension, an air density of 0, an air viscosity of 0 in
+    a scene with soil (the air's conductivity k nu_w/nu_a), in a scene file and through the API."""
     from warpsph.config import load_scene
     from warpsph.params import ConfigError
     from warpsph.scenes import builtin_text
@@ -218,6 +219,14 @@ def test_air_scene_input_errors():
         load_scene(text.replace("viscosity = 1.5e-5", "viscosity = 1.5e-5\nsurface_tension = -1.0"), is_text=True)
     with pytest.raises(ConfigError, match="density"):
         load_scene(text.replace("density = 1.2", "density = 0.0"), is_text=True)
+    escape = builtin_text("air-escape")
+    assert escape.count("viscosity = 1.5e-5") == 1
+    with pytest.raises(ConfigError, match=r"air\.viscosity = 0\.0: must be > 0"):
+        load_scene(escape.replace("viscosity = 1.5e-5", "viscosity = 0.0"), is_text=True)
+    from warpsph.config import MaterialAir
+    from warpsph.solver_coupling import fluid_conductivity
+    with pytest.raises(ConfigError, match=r"air\.viscosity = 0\.0: must be > 0"):
+        fluid_conductivity(1e-3, MaterialAir(viscosity=0.0))
     soil = builtin_text("submerged-soil")
     marker = 'layer = "soil"'
     assert marker in soil

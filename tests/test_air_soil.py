@@ -111,24 +111,57 @@ def test_air_darcy_flux_through_a_periodic_soil_slab():
     assert abs(flux / q - 1.0) < 0.05, flux / q
 
 
+@pytest.mark.parametrize("nu_a, factor", [(1.5e-5, 1.0 / (1.0 + 1.2 * 1.5e-5 / 1e-3)), (1e-6 * 1000.0 / 1.2, 0.5)])
+def test_pocket_reference_solver_against_the_closed_form(nu_a, factor):
+    """The independent finite-volume Darcy solve (escape.darcy_pocket_reference, scipy) of a round air
+    inclusion R = 3 cm in the middle of a box 20 R wide and deep, against the closed form
+    U = (k/n)(1 - rho_a/rho_w)/(1 + mu_a/mu_w): for air (mobility 55 x the water's) and for equal
+    dynamic viscosities (U halved). Tolerance 3 %: the walls at 10 R change U by O((1/10)^2) = 1 %,
+    and the staircased circle at 4 and 8 cells per radius (Richardson-extrapolated) scatters by +-2 %
+    (measured 1.004 and 0.995 of the closed form; 0.99-1.02 over 4-8 cells and 20-40 R boxes). A sign
+    or mobility error in the solve is off by tens of %; equal viscosities halve U, so a solve that
+    ignored the air's mobility would be 2 x off there."""
+    from warpsph.escape import darcy_pocket_reference, darcy_rise_speed
+
+    k, n, L = 1e-2, 0.474, 0.6
+    closed = darcy_rise_speed(k, n, 1000.0, 1.2, 1e-6, nu_a)
+    assert closed == pytest.approx(k / n * (1.0 - 1.2e-3) * factor)
+    u = darcy_pocket_reference(L, L, L + 0.1, (L / 2, L / 2), 0.03, k, n, 1000.0, 1.2, 1e-6, nu_a, cells=4)
+    assert abs(u / closed - 1.0) < 0.03, u / closed
+
+
 @pytest.fixture(scope="module")
 def pocket():
-    """The built-in air-escape scene at dx = 1 cm (R = 3 dx) to t = 0.1 s: (rise, reference U, scene)."""
-    from warpsph.escape import air_escape, scene_pocket_reference
+    """The built-in air-escape scene at dx = 1 cm (R = 3 dx) to t = 0.1 s: (rise, its tank's Darcy
+    reference U, the final air positions, the scene)."""
+    from warpsph.bubble import track_air
+    from warpsph.config import rechecked
+    from warpsph.escape import scene_pocket_reference
     from warpsph.scenes import builtin_scene
+    from warpsph.simulation import Simulation
 
     sc = builtin_scene("air-escape")
-    rise = air_escape(dx=0.01, t_end=0.1, samples=2)
-    return rise, scene_pocket_reference(builtin_scene("air-escape"), cells=10), sc
+    sc.solver.dx, sc.solver.t_end = 0.01, 0.1
+    sim = Simulation(rechecked(sc), "cpu")
+    rise = track_air(sim, 0.1, 2, from_start=True)
+    x_air = sim.state.layers["air"].particle_position.numpy()[:, :2]
+    return rise, scene_pocket_reference(builtin_scene("air-escape"), cells=10), x_air, sc
 
 
 def test_air_pocket_in_soil_stays_whole_and_rises(pocket):
     """The pocket trapped in rigid saturated sand (1000:1 in the pores, each fluid with its own
-    conductivity): every value finite, the air stays in one pocket inside the soil (no air particle
-    farther than 1.5 R from the centroid), and it rises (mean air velocity up, centroid up by more
-    than its velocity's noise): the buoyancy of the air against the water's Darcy resistance."""
-    rise, u_ref, _ = pocket
-    assert np.all(np.isfinite(rise.centroid)) and np.all(np.isfinite(rise.velocity))
+    conductivity): every value finite, the air stays one pocket inside the soil (no air particle
+    farther than 1.5 R from the centroid, none above the soil's top), and it rises: mean air velocity
+    and centroid rise both above 0.3 of the tank's Darcy speed. That floor is a sanity bound, far
+    below the measured 0.80 and far above a pocket pinned by spurious forces or sinking (the speed
+    itself is the next test's, xfail)."""
+    rise, u_ref, x_air, sc = pocket
+    air = next(b for b in sc.block if b.layer == "air")
+    soil = next(b for b in sc.block if b.layer == "soil")
+    radius = (air.hi[0] - air.lo[0]) / 2
+    assert np.all(np.isfinite(x_air)) and np.all(np.isfinite(rise.centroid)) and np.all(np.isfinite(rise.velocity))
+    assert np.linalg.norm(x_air - x_air.mean(0), axis=1).max() < 1.5 * radius
+    assert x_air[:, 1].max() < soil.hi[1]
     assert rise.velocity[-1] > 0.3 * u_ref
     assert rise.centroid[-1] - rise.centroid[0] > 0.3 * u_ref * rise.times[-1]
 
@@ -139,7 +172,7 @@ def test_air_pocket_in_soil_rises_at_the_darcy_speed(pocket):
     """Target: the pocket's mean air velocity within 10 % of the independent two-fluid Darcy solve of
     the same tank (warpsph.escape.darcy_pocket_reference: 0.90 of the closed form
     U = (k/n)(1 - rho_a/rho_w)/(1 + mu_a/mu_w) here, the walls' effect). Measured at t = 0.1 s: 0.80
-    of it (0.72 U at dx = 1 cm, 0.70 U at 5 mm), and slowing (0.45 U at 0.6 s) as the air is
+    of it (0.72 U at dx = 1 cm and at 5 mm), and slowing (0.45 U at 0.6 s) as the air is
     compressed behind a pressure jump of ~0.4 p at the pocket's top."""
-    rise, u_ref, _ = pocket
+    rise, u_ref, _, _ = pocket
     assert abs(rise.velocity[-1] / u_ref - 1.0) < 0.10, rise.velocity[-1] / u_ref

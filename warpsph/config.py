@@ -381,6 +381,9 @@ class Scene:
                 raise ConfigError(f"wall[{i}].kind = 'polyline': only in 2-D scenes")
         if not self.block:
             raise ConfigError("block: the scene has no particle blocks")
+        if self.air is not None and self.soil is not None and self.air.viscosity <= 0.0:
+            raise ConfigError(f"air.viscosity = {self.air.viscosity}: must be > 0 [m^2/s] in a scene with soil "
+                              "(the air's conductivity in the pores is k nu_w/nu_a)")
         if self.water is not None and self.soil is None and self.water.pore_pressure_gradient == "difference":
             raise ConfigError(f"water.pore_pressure_gradient = {self.water.pore_pressure_gradient!r}: acts on pore "
                               "water only, and the scene has no [soil]; use 'symmetric' or 'auto' (the default)")

@@ -242,4 +242,3 @@ def surface_tension(
         return
     div = float(space.dim) * s[0] / (-s[1])
     acc_a[i] = acc_a[i] + (-sigma * div / rho_a[i]) * n_a[i]
-

@@ -67,6 +67,7 @@ class Solver:
         self.t_stop = wp.array(np.array([np.inf]), dtype=wp.float64, device=dev)
         self._zero_dt = wp.zeros(1, dtype=wp.float32, device=dev)
         self.couplings = []  # one per pore fluid: water first, then air
+        self._fluids = [lay for lay in self.layers if lay.layer.phase != PHASE_SOIL]
         self.interface = None
         phase = lambda ph: [lay for lay in self.layers if lay.layer.phase == ph]
         waters, soils, airs = phase(PHASE_WATER), phase(PHASE_SOIL), phase(PHASE_AIR)
@@ -118,14 +119,13 @@ class Solver:
             for lay in self.layers:  # rho^(n+1) (eq. 4); water: p = EOS(rho/n); soil: sigma^(n+1) (eq. 7 + law)
                 lay.density(so, dt)
         else:  # water and air: both rates, the cross-phase parts, then both updates (soil: as above)
-            fluids = [lay for lay in self.layers if lay.layer.phase != PHASE_SOIL]
             for lay in self.layers:
                 if lay.layer.phase == PHASE_SOIL:
                     lay.density(so, dt)
                 else:
                     lay.density_rate(so)
             self.interface.rates(so)
-            for lay in fluids:
+            for lay in self._fluids:
                 lay.density_update(so, dt)
         self._forces(so, dt)
 

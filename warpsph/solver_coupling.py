@@ -17,6 +17,7 @@ import warp as wp
 from . import kernels_coupling as kcp
 from .config import MaterialAir
 from .model import Model, State
+from .params import ConfigError
 
 WATER_KINEMATIC_VISCOSITY = 1.0e-6
 """nu_w [m^2/s] in the definition of the soil's hydraulic conductivity k (water at 20 C):
@@ -30,7 +31,8 @@ def fluid_conductivity(soil_k: float, fluid) -> float:
     1.5e-5 m^2/s: k_a = k/15)."""
     if isinstance(fluid, MaterialAir):
         if fluid.viscosity <= 0.0:
-            raise ValueError("air.viscosity = 0: the air's conductivity in soil k nu_w/nu_a needs nu_a > 0")
+            raise ConfigError(f"air.viscosity = {fluid.viscosity}: must be > 0 [m^2/s] with soil (the air's "
+                              "conductivity in the pores is k nu_w/nu_a)")
         return soil_k * WATER_KINEMATIC_VISCOSITY / fluid.viscosity
     return soil_k
 
