@@ -3,7 +3,11 @@
 Prints ms per step, ns per particle per pass for each kernel, particle-steps/s,
 and the floor estimate. Usage (on the GPU machine):
 
-    python benchmarks/throughput.py --device cuda:0 --sizes 1e6 4e6 [--json out.json]
+    python benchmarks/throughput.py --device cuda:0 --sizes 1e6 4e6 [--json out.json] [--record]
+
+Each row is compared with the last figure recorded for its case, card and size
+(``benchmarks/regression.py``; the ratio now / then is printed last, a ratio above 1.10 is
+flagged); ``--record`` appends the rows to ``benchmarks/results/throughput_history.json``.
 
 Method: build the scene, run warm-up steps (JIT, first launches, a reorder),
 capture one step as a CUDA graph and time ``--steps`` replays between
@@ -21,6 +25,7 @@ import sys
 import time
 
 import numpy as np
+import regression
 import warp as wp
 
 import warpsph
@@ -124,6 +129,9 @@ def main(argv=None):
     ap.add_argument("--steps", type=int, default=50)
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--json", default=None)
+    ap.add_argument("--record", action="store_true", help="append the rows to the throughput history "
+                    "(benchmarks/results/throughput_history.json) after comparing with it")
+    ap.add_argument("--history", default=regression.HISTORY, help="the history file to compare with (and record to)")
     ap.add_argument("--case", default="water", choices=("water", "soil", "coupled"),
                     help="water: dam break; soil: column collapse (stress update + momentum); "
                          "coupled: submerged soil (water + soil layers, porosity and drag passes)")
@@ -156,6 +164,12 @@ def main(argv=None):
         print(f"| {r['particles']:,} | {r['walls']:,} | {r['step_ms']:.3f} | {r['ns_per_particle_step']:.3f} | "
               f"{r['particle_steps_per_s']:.3g} | {p['momentum']:.3f} | {p['density+update']:.3f} | "
               f"{p['grid_build']:.3f} | {r['reorder_ms']:.3f} |")
+    print("\nagainst the last recorded figures (benchmarks/regression.py):")
+    for line in regression.compare(rows, regression.load(args.history), args.case):
+        print(line)
+    if args.record:
+        regression.record(rows, args.case, args.history)
+        print(f"recorded in {args.history}")
 
 
 if __name__ == "__main__":
