@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # One GPU session after warp's two parts are staged (see ../shared/docs/GPU.md):
-#   bash benchmarks/gpu_session.sh [tests|throughput|validation|coupling|throughput-coupled|piping|critical ...]
+#   bash benchmarks/gpu_session.sh [tests|throughput|validation|coupling|throughput-coupled|throughput-all|piping|critical ...]
+# throughput-all: every throughput case (water, soil, coupled, sheet-pile, sheet-pile-air) at ~1e6 particles,
+# each compared with the last recorded figure of its card (benchmarks/regression.py; record them here after).
 # Writes logs and JSON under $OUT.
 set -uo pipefail
 export PYTHONPATH=$HOME/warp-site:/tmp/site:$PWD
@@ -36,5 +38,16 @@ for what in ${@:-tests throughput validation}; do
     throughput-coupled)
       timeout ${THR_TIMEOUT:-300} python3 benchmarks/throughput.py --case coupled --device cuda:0 --sizes ${THR_SIZES:-1e6} \
         --json "$OUT/throughput_coupled.json" 2>"$OUT/throughput_coupled.err" | tee "$OUT/throughput_coupled.md" ;;
+    throughput-all)
+      for c in water soil coupled sheet-pile; do
+        timeout ${THR_TIMEOUT:-200} python3 benchmarks/throughput.py --case $c --device cuda:0 --sizes ${THR_SIZES:-1e6} \
+          --json "$OUT/throughput_$c.json" 2>"$OUT/throughput_$c.err" | tee "$OUT/throughput_$c.md"
+      done
+      # three layers: direct launches (never checked captured), then captured
+      timeout ${THR_TIMEOUT:-200} python3 benchmarks/throughput.py --case sheet-pile-air --direct --device cuda:0 \
+        --sizes ${THR_SIZES:-1e6} --json "$OUT/throughput_air_direct.json" 2>"$OUT/throughput_air_direct.err" \
+        | tee "$OUT/throughput_air_direct.md"
+      timeout ${THR_TIMEOUT:-200} python3 benchmarks/throughput.py --case sheet-pile-air --device cuda:0 \
+        --sizes ${THR_SIZES:-1e6} --json "$OUT/throughput_air.json" 2>"$OUT/throughput_air.err" | tee "$OUT/throughput_air.md" ;;
   esac
 done

@@ -63,6 +63,15 @@ def submerged_scene(n_total: float):
     return sc
 
 
+def piping_scene(n_total: float, name: str = "sheet-pile-loose"):
+    """A built-in sheet-pile scene at the dx that divides 5 mm (the scenes' geometry is on a 5 mm
+    lattice) and gives at least ~n_total particles of all layers (129,760 at dx = 1.25 mm)."""
+    sc = warpsph.builtin_scene(name)
+    per5 = max(1, math.ceil(4.0 * math.sqrt(n_total / 129_760.0) - 1e-9))  # dx = 5 mm / 4 at n = 129,760
+    sc.solver.dx = 0.005 / per5
+    return sc
+
+
 def timed(device, fn, steps, repeat):
     out = []
     for _ in range(repeat):
@@ -75,10 +84,14 @@ def timed(device, fn, steps, repeat):
     return statistics.median(out)
 
 
-def measure(n_fluid, device, steps, repeat, case="water"):
-    sc = {"water": dam_break_scene, "soil": collapse_scene, "coupled": submerged_scene}[case](n_fluid)
+SCENES = {"water": dam_break_scene, "soil": collapse_scene, "coupled": submerged_scene,
+          "sheet-pile": piping_scene, "sheet-pile-air": lambda n: piping_scene(n, "sheet-pile-air")}
+
+
+def measure(n_fluid, device, steps, repeat, case="water", graph=True):
+    sc = SCENES[case](n_fluid)
     t_build = time.perf_counter()
-    sim = Simulation(sc, device, graph=True)
+    sim = Simulation(sc, device, graph=graph)
     t_build = time.perf_counter() - t_build
     st = sim.state
     sim.solver.set_stop_time(st, 1.0e9)
@@ -99,23 +112,26 @@ def measure(n_fluid, device, steps, repeat, case="water"):
         "momentum": lambda: lay.momentum(st),
         "kick": lambda: lay.kick(st, sim.solver.stats, st.dt),
     }
-    cpl = sim.solver.coupling
-    if cpl is not None:  # per particle of both layers
-        soil = sim.solver.layers[1]
-        passes.update({"soil_density+stress": lambda: soil.density(st, st.dt),
-                       "soil_momentum": lambda: soil.momentum(st),
-                       "porosity": lambda: cpl.porosity(st),
-                       "coupling": lambda: cpl.forces(st, st.dt)})
+    for other in sim.solver.layers[1:]:  # per particle of all layers
+        nm = other.name
+        passes.update({f"{nm}_density": lambda o=other: o.density(st, st.dt),
+                       f"{nm}_momentum": lambda o=other: o.momentum(st)})
+    for cpl in sim.solver.couplings:  # one per pore fluid
+        nm = cpl.water.name  # the pore fluid (water or air)
+        passes.update({f"porosity_{nm}": lambda c=cpl: c.porosity(st),
+                       f"coupling_{nm}": lambda c=cpl: c.forces(st, st.dt)})
     res = {"particles": n, "walls": nw, "dx": sc.solver.dx, "build_s": t_build, "step_ms": step * 1e3,
            "particle_steps_per_s": n / step, "ns_per_particle_step": step / n * 1e9, "passes_ns_per_particle": {}}
     zero = wp.zeros(1, dtype=wp.float32, device=device)
     saved = st.dt
     st.dt = zero  # passes timed at dt = 0 so the state does not drift while they repeat
     for name, fn in passes.items():
-        with wp.ScopedCapture(device=device) as cap:
-            fn()
-        g = cap.graph
-        res["passes_ns_per_particle"][name] = timed(device, lambda: wp.capture_launch(g), steps, repeat) / n * 1e9
+        if wp.get_device(device).is_cuda:  # each pass captured alone and replayed
+            with wp.ScopedCapture(device=device) as cap:
+                fn()
+            g = cap.graph
+            fn = lambda g=g: wp.capture_launch(g)  # noqa: PLW2901
+        res["passes_ns_per_particle"][name] = timed(device, fn, steps, repeat) / n * 1e9
     st.dt = saved
     reorder = timed(device, lambda: sim.solver.reorder(st), max(steps // 10, 3), repeat)
     res["reorder_ms"] = reorder * 1e3
@@ -132,9 +148,12 @@ def main(argv=None):
     ap.add_argument("--record", action="store_true", help="append the rows to the throughput history "
                     "(benchmarks/results/throughput_history.json) after comparing with it")
     ap.add_argument("--history", default=regression.HISTORY, help="the history file to compare with (and record to)")
-    ap.add_argument("--case", default="water", choices=("water", "soil", "coupled"),
+    ap.add_argument("--case", default="water", choices=tuple(SCENES),
                     help="water: dam break; soil: column collapse (stress update + momentum); "
-                         "coupled: submerged soil (water + soil layers, porosity and drag passes)")
+                         "coupled: submerged soil (water + soil layers, porosity and drag passes); "
+                         "sheet-pile: sheet-pile-loose, the full coupled step with reservoirs (dx divides 5 mm); "
+                         "sheet-pile-air: sheet-pile-air, three layers")
+    ap.add_argument("--direct", action="store_true", help="time direct launches, not the captured step")
     args = ap.parse_args(argv)
     wp.config.log_level = wp.LOG_WARNING
     wp.init()
@@ -142,7 +161,8 @@ def main(argv=None):
     name = dev.name if dev.is_cuda else "cpu"
     rows = []
     for size in args.sizes:
-        r = measure(size, args.device, args.steps, args.repeat, args.case)
+        r = measure(size, args.device, args.steps, args.repeat, args.case, graph=not args.direct)
+        r["graph"] = not args.direct
         r["device"] = name
         rows.append(r)
         print(json.dumps(r), file=sys.stderr, flush=True)
@@ -150,11 +170,13 @@ def main(argv=None):
         with open(args.json, "w") as fh:
             json.dump(rows, fh, indent=1)
     title = {"water": "water step, 2-D dam break", "soil": "soil step, 2-D column collapse",
-             "coupled": "coupled water + soil step, 2-D submerged soil (particles of both layers)"}[args.case]
-    print(f"\n{title}, fp32, {name}")
-    if args.case == "coupled":
+             "coupled": "coupled water + soil step, 2-D submerged soil (particles of both layers)",
+             "sheet-pile": "full coupled step, 2-D sheet-pile-loose with reservoirs (particles of both layers)",
+             "sheet-pile-air": "three-layer step, 2-D sheet-pile-air (particles of all layers)"}[args.case]
+    print(f"\n{title}, fp32, {name}, {'direct launches' if args.direct else 'captured'}")
+    if args.case in ("coupled", "sheet-pile", "sheet-pile-air"):
         for r in rows:
-            print("passes ns per particle (of both layers):", json.dumps({k: round(v, 3) for k, v in
+            print("passes ns per particle (of all layers):", json.dumps({k: round(v, 3) for k, v in
                                                                        r["passes_ns_per_particle"].items()}))
     print("| particles | walls | ms/step | ns/particle-step | particle-steps/s | momentum ns/p | density (+stress) ns/p "
           "| grid build ns/p | reorder ms |")
