@@ -104,6 +104,10 @@ class ModelBuilder:
         lay["v"].append(vel)
         lay["rho"].append(rho)
 
+    def particle_count(self, layer: str) -> int:
+        """Particles added to ``layer`` so far."""
+        return int(sum(len(x) for x in self._layers[layer]["x"]))
+
     def _inside(self, x, lo, hi, shape: str = "box"):
         """Points of x (N x 3) inside the box [lo, hi) or, shape = "ellipse", inside the ellipse inscribed in it."""
         if shape not in ("box", "ellipse"):
@@ -425,10 +429,14 @@ def builder_from_scene(scene: Scene) -> ModelBuilder:
         b.add_soil(scene.soil)
     if scene.air is not None:
         b.add_air(scene.air)
-    for blk in scene.block:
+    for i, blk in enumerate(scene.block):
         if blk.carve:
             b.carve(blk.layer, blk.lo, blk.hi, blk.shape)
+        before = b.particle_count(blk.layer)
         b.add_block(blk.layer, blk.lo, blk.hi, blk.velocity, blk.pressure, blk.k0, blk.top_pressure, blk.shape)
+        if b.particle_count(blk.layer) == before:
+            raise ConfigError(f"block[{i}] = [{blk.lo}, {blk.hi}]: holds no particle at solver.dx = {s.dx} [m] "
+                              f"(the lattice points are (i + 1/2) dx); make it span one of them or lower dx")
     for w in scene.wall:
         if w.kind == "box":
             b.add_wall_box(w.lo, w.hi, w.open or (), w.slip, w.velocity, w.layers, w.seen_by, w.free_slip or ())

@@ -180,6 +180,7 @@ class Simulation:
         self.device = resolve_device(device)
         self.model = builder_from_scene(scene).finalize(self.device)
         self.solver = Solver(self.model, scene.solver)
+        self._check_fixed_dt_host()  # before any kernel runs; the force limit is checked after initialize
         self.state = self.model.state()
         self.solver.initialize(self.state)
         self._mass_start = self.layer_masses()  # the ledger's start (after the porosity scaling)
@@ -225,6 +226,20 @@ class Simulation:
     def resume_point(self) -> "ckp.RunPoint | None":
         """Where :meth:`run` continues after :meth:`resume` (None for a fresh run)."""
         return self._resume
+
+    def _check_fixed_dt_host(self):
+        """solver.dt against the acoustic (cfl h/c) and viscous limits of every layer, from the
+        host-side limits alone (no state, no kernel): a bad dt fails before anything runs."""
+        cfg = self.scene.solver
+        if cfg.dt > 0.0:
+            bounds = []
+            for lay in self.solver.layers:
+                cfl_h, speed, visc, _ = lay.time_step_limits()
+                bounds += [cfl_h / speed] + ([visc] if visc > 0.0 else [])
+            limit = min(bounds)
+            if cfg.dt > limit:
+                raise ConfigError(f"solver.dt = {cfg.dt:g} [s]: above the stability limit {limit:.3g} s "
+                                  f"(acoustic/viscous) for this scene; use <= {limit:.3g} or 0 (adaptive)")
 
     def _check_fixed_dt(self):
         cfg = self.scene.solver
