@@ -37,16 +37,17 @@ def _dam_break(t_end=0.02, frames=4, **solver):
     return sc
 
 
-def _poison_before(sim, step, pid):
-    """Make the solver put NaN into particle ``pid``'s velocity just before ``step``."""
+def _poison_before(sim, step, pid, layer="water", field="particle_velocity"):
+    """Make the solver put NaN into particle ``pid``'s ``field`` of ``layer`` just before ``step``."""
     real = sim.solver.step
 
     def step_with_fault(si, so, dt=None):
         if si.step == step:
-            ls = si.layers["water"]
-            v = ls.particle_velocity.numpy()
+            ls = si.layers[layer]
+            arr = getattr(ls, field)
+            v = arr.numpy()
             v[int(np.flatnonzero(ls.particle_id.numpy() == pid)[0])] = np.nan
-            ls.particle_velocity.assign(v)
+            arr.assign(v)
         real(si, so, dt)
 
     sim.solver.step = step_with_fault
@@ -147,3 +148,46 @@ def test_guard_defaults_and_initial_state(tmp_path):
     assert not os.path.exists(ckp.last_good_path(str(tmp_path), "dam-break"))
     with h5py.File(os.path.join(str(tmp_path), "dam-break.h5"), "r") as f:
         assert f["parameters"].attrs["solver.speed_limit"] == 0.0  # the bound is recorded with the run
+
+
+def _short(name, t_end, frames):
+    sc = warpsph.builtin_scene(name)
+    sc.solver.t_end = t_end
+    sc.output.frames = frames
+    sc.output.usd = False
+    return sc
+
+
+@pytest.mark.parametrize("name,layer,field,quantity,pid,t_end", [
+    # soil alone: a NaN stress in the collapsing column (particle 1000 inside it)
+    ("column-collapse", "soil", "particle_stress", "stress", 1000, 0.004),
+    # water + air: a NaN velocity in the 1000:1 pocket's air (air particle 50, the pocket's middle); it
+    # has moved the particle (position, named first), and reached the water's neighbours in that step
+    ("air-pocket", "air", "particle_velocity", "position", 50, 0.002),
+    # water + soil: a NaN stress in the submerged sand (the coupling's drag and buoyancy pass it on)
+    ("submerged-soil", "soil", "particle_stress", "stress", 200, 0.004),
+    # three layers: a NaN stress in sheet-pile-air's sand under the pocket
+    ("sheet-pile-air", "soil", "particle_stress", "stress", 1300, 0.002),
+])
+def test_guard_names_the_layer_the_particle_and_the_quantity_in_every_layer(tmp_path, name, layer, field, quantity,
+                                                                          pid, t_end):
+    """The same fault as the water test, put into the soil's stress or the air's velocity of a
+    soil-only, water+air, water+soil and three-layer scene: the guard stops at the first step after
+    the fault, names the layer, the particle it was put into and the quantity (a soil particle's
+    stress is named before its neighbours' accelerations, which turn non-finite in the same step),
+    and writes a last good state with only finite values, from before the fault."""
+    sim = Simulation(_short(name, t_end, 2), "cpu")
+    bad_step = 12
+    _poison_before(sim, bad_step, pid, layer, field)
+    with pytest.raises(warpsph.InstabilityError) as info:
+        sim.run(out_dir=str(tmp_path), progress=False)
+    e = info.value
+    assert (e.layer, e.particle, e.step, e.quantity) == (layer, pid, bad_step + 1, quantity), str(e)
+    assert f"layer {layer!r}" in str(e) and f"particle {pid}" in str(e) and quantity in str(e)
+    assert field.removeprefix("particle_") in str(e)  # the faulty quantity itself is listed
+    if name == "air-pocket":
+        assert "also non-finite: layer 'water'" in str(e)
+    good = ckp.read_checkpoint(e.last_good)
+    assert good.step < bad_step
+    for key, arr in good.arrays.items():
+        assert np.isfinite(arr).all(), key

@@ -436,7 +436,9 @@ class Simulation:
         d = self.model.dim
         limits = dict(zip((lay.name for lay in self.solver.layers), self.solver.speed_limits()))
         for name, f in frame.layers.items():
-            for qty in ("position", "velocity", "pressure", "density"):
+            for qty in ("stress", "plastic_strain", "position", "velocity", "pressure", "density"):
+                if qty not in f:  # stress and plastic strain: soil only
+                    continue
                 a = f[qty].reshape(len(f[qty]), -1)
                 bad = ~np.isfinite(a).all(axis=1)
                 if bad.any():

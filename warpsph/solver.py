@@ -231,9 +231,10 @@ class Solver:
         the domain or a speed above :meth:`speed_limits` (reads the last step's statistics:
         one host synchronisation; the particle is looked up only when the guard trips)."""
         s = self.stats.numpy()
+        flagged = [lay.name for lay in self.layers if s[lay.stats_offset + 2] != 0.0]
+        if flagged:
+            raise_instability(self.model, state, flagged)
         for lay, limit in zip(self.layers, self.speed_limits()):
-            if s[lay.stats_offset + 2] != 0.0:
-                raise_instability(self.model, state, lay.name)
             if s[lay.stats_offset] > limit:
                 raise_speed(state, lay.name, limit, self.speed_limit_source)
 
@@ -259,35 +260,53 @@ class InstabilityError(RuntimeError):
         self.last_good = ""
 
 
-def raise_instability(model: Model, state: State, layer: str):
-    ls = state.layers[layer]
+def raise_instability(model: Model, state: State, layers):
+    """Raise the InstabilityError for the layer(s) whose guard flag is set (``layers``: a name or
+    a list). A fault spreads to the neighbours in the step it appears, across layers too, so the
+    particle named is the one whose most upstream quantity is non-finite, in the order stress,
+    plastic strain (soil), position, velocity, density, acceleration: a NaN velocity has moved
+    its own particle (position) while it reached the neighbours' density and acceleration only; a
+    NaN stress reaches the neighbours' accelerations. The other layers affected are listed."""
+    names = [layers] if isinstance(layers, str) else list(layers)
     t = state.time_host()
-    info = dict(layer=layer, time=t, step=state.step)
-    quantities = (("position", ls.particle_position), ("velocity", ls.particle_velocity),
-                  ("density", ls.particle_density), ("acceleration", ls.particle_acceleration))
-    bad = {qty: ~np.isfinite(arr.numpy().reshape(len(arr), -1)).all(axis=1) for qty, arr in quantities}
-    for qty, b in bad.items():
-        if b.any():
-            k = int(np.argmax(b))
-            pid = int(ls.particle_id.numpy()[k])
-            also = [q for q, bq in bad.items() if q != qty and bq[k]]
-            names = ", ".join([qty] + also)
-            count = int(np.logical_or.reduce(list(bad.values())).sum())
-            raise InstabilityError(f"layer {layer!r}: non-finite {names} at particle {pid} at t = {t:.6g} s "
-                                   f"(step {state.step}); {count} particle(s) affected",
-                                   particle=pid, quantity=qty, **info)
-    x = ls.particle_position.numpy()[:, : model.dim]
+    order = ("stress", "plastic strain", "position", "velocity", "density", "acceleration")
+    found = {}  # layer -> {quantity: bad mask}
+    for name in names:
+        ls = state.layers[name]
+        quantities = [("position", ls.particle_position), ("velocity", ls.particle_velocity),
+                      ("density", ls.particle_density), ("acceleration", ls.particle_acceleration)]
+        if ls.particle_stress is not None:
+            quantities += [("stress", ls.particle_stress), ("plastic strain", ls.particle_plastic_strain)]
+        found[name] = {qty: ~np.isfinite(arr.numpy().reshape(len(arr), -1)).all(axis=1) for qty, arr in quantities}
+    for qty in order:
+        for name in names:
+            bad = found[name]
+            if qty in bad and bad[qty].any():
+                ls = state.layers[name]
+                k = int(np.argmax(bad[qty]))
+                pid = int(ls.particle_id.numpy()[k])
+                also = [q for q in order if q != qty and q in bad and bad[q][k]]
+                count = int(np.logical_or.reduce(list(bad.values())).sum())
+                others = [f"layer {o!r} {int(np.logical_or.reduce(list(found[o].values())).sum())}" for o in names
+                          if o != name and np.logical_or.reduce(list(found[o].values())).any()]
+                tail = f"; also non-finite: {', '.join(others)} particle(s)" if others else ""
+                raise InstabilityError(f"layer {name!r}: non-finite {', '.join([qty] + also)} at particle {pid} at "
+                                       f"t = {t:.6g} s (step {state.step}); {count} particle(s) affected{tail}",
+                                       particle=pid, quantity=qty, layer=name, time=t, step=state.step)
     r = model.space.radius
-    out = ((x < model.domain_lo[: model.dim] - r) | (x > model.domain_hi[: model.dim] + r)).any(axis=1)
-    if out.any():
-        k = int(np.argmax(out))
-        pid = int(ls.particle_id.numpy()[k])
-        raise InstabilityError(f"layer {layer!r}: particle {pid} left the domain at x = {x[k].tolist()} at "
-                               f"t = {t:.6g} s (step {state.step}); {int(out.sum())} particle(s) outside "
-                               f"[{model.domain_lo[:model.dim].tolist()}, {model.domain_hi[:model.dim].tolist()}]",
-                               particle=pid, quantity="position", **info)
-    raise InstabilityError(f"layer {layer!r}: non-finite values at t = {t:.6g} s (step {state.step})",
-                           quantity="unknown", **info)
+    for layer in names:  # the flag without a non-finite value: a particle beyond the domain
+        ls = state.layers[layer]
+        x = ls.particle_position.numpy()[:, : model.dim]
+        out = ((x < model.domain_lo[: model.dim] - r) | (x > model.domain_hi[: model.dim] + r)).any(axis=1)
+        if out.any():
+            k = int(np.argmax(out))
+            pid = int(ls.particle_id.numpy()[k])
+            raise InstabilityError(f"layer {layer!r}: particle {pid} left the domain at x = {x[k].tolist()} at "
+                                   f"t = {t:.6g} s (step {state.step}); {int(out.sum())} particle(s) outside "
+                                   f"[{model.domain_lo[:model.dim].tolist()}, {model.domain_hi[:model.dim].tolist()}]",
+                                   particle=pid, quantity="position", layer=layer, time=t, step=state.step)
+    raise InstabilityError(f"layer {names[0]!r}: non-finite values at t = {t:.6g} s (step {state.step})",
+                           quantity="unknown", layer=names[0], time=t, step=state.step)
 
 
 def raise_speed(state: State, layer: str, limit: float, source: str):
