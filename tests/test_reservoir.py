@@ -59,15 +59,19 @@ def test_bad_reservoir_names_the_field(bad, field):
         scene_from_dict(d)
 
 
-def test_run_summary_has_the_mass_ledger(tmp_path):
+@pytest.mark.parametrize("name,t_end", [("sheet-pile-seepage", 0.08), ("sheet-pile-air", 0.03)])
+def test_run_summary_has_the_mass_ledger(tmp_path, name, t_end):
     """The run summary's ledger per layer: stored = start + in - out to round-off (float64
-    sums of the float32 masses), with the reservoir's moved mass as both in and out."""
-    sc = warpsph.builtin_scene("sheet-pile-seepage")
+    sums of the float32 masses), with the reservoir's moved mass as both in and out; soil and
+    air (three layers: sheet-pile-air) neither gain nor lose mass."""
+    sc = warpsph.builtin_scene(name)
     sc.solver.dx = 0.01
     sc.reservoir = ReservoirConfig(upstream=[0.0, 0.1975], downstream=[0.2075, 0.4], level=0.17,
-                                   level_end=0.15, ramp_time=0.05, every=5)
+                                   level_end=0.15, ramp_time=t_end * 0.6, every=5)
+    if name == "sheet-pile-air":  # the pocket's top pressure for the lower level (no start transient)
+        sc.block[3].top_pressure = 1000.0 * 9.81 * (0.17 - sc.block[3].hi[1])
     sim = Simulation(sc, "cpu")
-    summ = sim.run(out_dir=str(tmp_path), t_end=0.08, frames=2, progress=False)
+    summ = sim.run(out_dir=str(tmp_path), t_end=t_end, frames=2, progress=False)
     led = summ.ledger["water"]
     assert led["in"] == led["out"] == pytest.approx(sim.reservoirs.moved_mass()) and led["in"] > 0
     assert abs(led["stored"] - led["start"] - led["in"] + led["out"]) < 1e-9 * led["stored"]
@@ -77,14 +81,20 @@ def test_run_summary_has_the_mass_ledger(tmp_path):
     # masses written in each frame (an independent sum)
     from warpsph.io import load_h5
 
-    run = load_h5(tmp_path / "sheet-pile-seepage.h5")
+    run = load_h5(tmp_path / f"{name}.h5")
     lw = run.ledgers["water"]
     assert len(lw["stored"]) == len(run) == 3
     assert np.all(np.diff(lw["in"]) >= 0) and lw["in"][0] == 0.0 and lw["in"][-1] == pytest.approx(led["in"])
     assert np.allclose(lw["stored"], lw["start"] + lw["in"] - lw["out"], rtol=1e-9, atol=0)
-    masses = run.field("water", "mass").astype(np.float64).sum(axis=1)
-    assert np.allclose(lw["stored"], masses, rtol=1e-6)
-    assert set(run.ledgers) == {"water", "soil"}
+    layers = {"water", "soil"} | ({"air"} if name == "sheet-pile-air" else set())
+    assert set(run.ledgers) == set(summ.ledger) == layers
+    for lay in layers - {"soil"}:  # each fluid's stored mass against its particles' own masses in each frame
+        masses = run.field(lay, "mass").astype(np.float64).sum(axis=1)
+        assert np.allclose(run.ledgers[lay]["stored"], masses, rtol=1e-6), lay
+    if "air" in layers:
+        la = summ.ledger["air"]
+        assert la["in"] == la["out"] == 0.0 and la["stored"] == pytest.approx(la["start"], rel=1e-12)
+        assert "mass air" in summ.text()
 
 
 def test_moved_water_fills_the_lowest_columns():
