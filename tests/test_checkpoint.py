@@ -120,21 +120,34 @@ def test_resume_equals_uninterrupted_coupled_with_reservoirs(tmp_path):
     assert run.ledgers["water"]["in"][-1] == final.arrays["reservoir/moved"][0]
 
 
-def test_resume_equals_uninterrupted_three_layers(tmp_path):
-    """air-escape at dx = 1 cm (water, air and rigid soil: both soil couplings and the interface
-    pairs in the pores), 4 frames (~130 steps): stopped after frame 2 and resumed, every frame, the
-    ledgers of the three layers and the final state equal the uninterrupted run's bit for bit."""
+@pytest.mark.parametrize("name,dx,t_end,layers", [
+    # water, air and rigid soil: both soil couplings and the interface pairs in the pores (~130 steps)
+    ("air-escape", 0.01, 0.004, ["air", "soil", "water"]),
+    # water, air and deforming soil (damped, then free), reservoirs: the whole three-layer step
+    ("sheet-pile-air", 0.01, 0.003, ["air", "soil", "water"]),
+    # soil alone (stress, plastic strain, the collapse's free surface)
+    ("column-collapse", 0.005, 0.01, ["soil"]),
+    # water and air at 1000:1, no soil
+    ("air-pocket", 0.01, 0.004, ["air", "water"]),
+])
+def test_resume_equals_uninterrupted_for_every_layer_set(tmp_path, name, dx, t_end, layers):
+    """Stopped after frame 2 of 4 and resumed: every frame, the ledgers of every layer and the final
+    state equal the uninterrupted run's bit for bit, for three layers (rigid and deforming soil), soil
+    alone and water + air."""
     def scene():
-        sc = _scene("air-escape", 0.004, 4, every=600.0)
-        sc.solver.dx = 0.01
+        sc = _scene(name, t_end, 4, every=600.0)
+        sc.solver.dx = dx
+        if sc.soil is not None and sc.soil.damping > 0.0:
+            sc.soil.damping_time = 0.4 * t_end  # the damping ends before the stop
         return sc
 
     a, b = str(tmp_path / "a"), str(tmp_path / "b")
     Simulation(scene(), "cpu").run(out_dir=a, progress=False)
     Simulation(scene(), "cpu").run(out_dir=b, progress=False, stop_after_frame=2)
     Simulation.resume(b).run(progress=False)
-    run, _ = _assert_same_output(a, b, "air-escape", 4)
-    assert sorted(run.layers) == ["air", "soil", "water"]
+    run, final = _assert_same_output(a, b, name, 4)
+    assert sorted(run.layers) == layers
+    assert final.step > 0
 
 
 def test_resume_mid_frame_drops_later_frames(tmp_path, monkeypatch):
@@ -177,9 +190,10 @@ def test_resume_mid_frame_drops_later_frames(tmp_path, monkeypatch):
     assert final.damping["soil"][0] and final.arrays["solver/layers/soil/damping_on"][0] == 0.0  # it ended
 
 
-@pytest.mark.parametrize("name,t_end", [("dam-break", 0.02), ("submerged-soil", 0.01)])
+@pytest.mark.parametrize("name,t_end", [("dam-break", 0.02), ("submerged-soil", 0.01), ("air-escape", 0.004),
+                                        ("sheet-pile-air", 0.003)])
 def test_resume_on_gpu_agrees(tmp_path, device, name, t_end):
-    """On CUDA (water steps as captured graphs; the coupled scene launches directly): stopped after
+    """On CUDA (steps as captured graphs where the capture is on by default): stopped after
     frame 2 of 4 and resumed on the GPU, every frame agrees with the uninterrupted GPU run to
     GPU_RTOL of each field's scale, ids exactly (the CPU cases above are exact)."""
     if device == "cpu":
