@@ -220,13 +220,14 @@ def hydrostatic_reference(tmp_path_factory):
     return out
 
 
-def _start_and_signal(out, sig, frames_before=3, while_live=None):
-    """Start `warpsph run hydrostatic` in a subprocess, wait for a checkpoint and some frames, signal it
+def _start_and_signal(out, sig, frames_before=3, while_live=None, scene="hydrostatic", name="hydrostatic",
+                      extra=("--t-end", "0.5", "--frames", "20")):
+    """Start `warpsph run SCENE` in a subprocess, wait for a checkpoint and some frames, signal it
     (``while_live(out)``: called first, while the run is still writing)."""
-    cmd = [sys.executable, "-m", "warpsph.cli", "run", "hydrostatic", "--out", out, "--t-end", "0.5", "--frames",
-           "20", "--checkpoint-every", "0", "--quiet"]
+    cmd = [sys.executable, "-m", "warpsph.cli", "run", scene, "--out", out, *extra, "--checkpoint-every", "0",
+           "--quiet"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    h5, ck = os.path.join(out, "hydrostatic.h5"), ckp.checkpoint_path(out, "hydrostatic")
+    h5, ck = os.path.join(out, name + ".h5"), ckp.checkpoint_path(out, name)
     deadline = time.monotonic() + 120.0
     try:
         while time.monotonic() < deadline and proc.poll() is None:
@@ -295,6 +296,43 @@ def test_sigint_stops_cleanly_with_checkpoint(tmp_path, hydrostatic_reference, c
     assert main(["run", "--resume", out, "--quiet"]) == 0
     capsys.readouterr()
     _assert_same_output(hydrostatic_reference, out, "hydrostatic", 20)
+
+
+@pytest.fixture(scope="module")
+def three_layer_reference(tmp_path_factory):
+    """sheet-pile-air at dx = 1 cm (water, deforming soil, air, reservoirs), 24 frames to 0.024 s, as a
+    scene file, and its uninterrupted run."""
+    from warpsph import scene_to_toml
+
+    sc = _scene("sheet-pile-air", 0.024, 24, every=600.0)
+    sc.solver.dx = 0.01
+    base = tmp_path_factory.mktemp("three")
+    path = base / "sheet-pile-air.toml"
+    path.write_text(scene_to_toml(sc))
+    Simulation(sc, "cpu").run(out_dir=str(base / "ref"), progress=False)
+    return str(path), str(base / "ref")
+
+
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT], ids=["SIGKILL", "SIGINT"])
+def test_signals_in_a_three_layer_run(tmp_path, three_layer_reference, capsys, sig):
+    """SIGKILL or Ctrl-C in a run of water, soil and air: the last checkpoint loads, every frame
+    written is readable for all three layers and equals the uninterrupted run's (SIGINT: exit 130,
+    a cleanly closed file); `warpsph run --resume` completes the run, equal to it bit for bit."""
+    scene, ref = three_layer_reference
+    out = str(tmp_path / "run")
+    code, err = _start_and_signal(out, sig, scene=scene, name="sheet-pile-air", extra=())
+    assert code == (-signal.SIGKILL if sig == signal.SIGKILL else 130), err
+    ck = ckp.read_checkpoint(ckp.checkpoint_path(out, "sheet-pile-air"))
+    part, full = load_h5(os.path.join(out, "sheet-pile-air.h5")), load_h5(os.path.join(ref, "sheet-pile-air.h5"))
+    assert 1 <= ck.point.frame_count <= len(part) < 25
+    assert sorted(part.layers) == ["air", "soil", "water"]
+    for k in range(len(part)):
+        for layer in part.layers:
+            for f, value in part.frame(k).layers[layer].items():
+                np.testing.assert_array_equal(value, full.frame(k).layers[layer][f], err_msg=f"{k} {layer}.{f}")
+    assert main(["run", "--resume", out, "--quiet"]) == 0
+    capsys.readouterr()
+    _assert_same_output(ref, out, "sheet-pile-air", 24)
 
 
 def test_hdf5_continue_keeps_the_first_frames(tmp_path):
