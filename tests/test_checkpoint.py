@@ -411,6 +411,29 @@ def test_output_folder_checked_at_start(tmp_path, monkeypatch, capsys):
     assert sim.state.step == 0  # nothing ran
 
 
+def test_output_estimate_covers_a_three_layer_run(tmp_path, monkeypatch):
+    """The disk check's estimate (run_output.output_bytes) for sheet-pile-air (water, soil with its
+    stress and plastic strain, air; 6 frames) is at least what the run writes (HDF5, XDMF and the
+    checkpoint) and within 2x + 1 MB of it; a disk with less room than the estimate is refused before
+    a step, naming the folder."""
+    from warpsph import run_output
+
+    sc = _scene("sheet-pile-air", 0.006, 6)
+    sc.solver.dx = 0.01
+    sim = Simulation(sc, "cpu")
+    need = run_output.output_bytes(sim, sim.frame(), 6, False, True, 1)
+    out = tmp_path / "out"
+    real = shutil.disk_usage
+    monkeypatch.setattr(shutil, "disk_usage", lambda p: real(p)._replace(free=int(0.9 * need)))
+    with pytest.raises(ConfigError, match=r"MB free on its disk, the run's output needs about") as err:
+        sim.run(out_dir=str(out), progress=False)
+    assert str(out) in str(err.value) and sim.state.step == 0
+    monkeypatch.setattr(shutil, "disk_usage", real)
+    sim.run(out_dir=str(out), progress=False)
+    written = sum(f.stat().st_size for f in out.iterdir())
+    assert written <= need <= 2 * written + 2**20, (written, need)
+
+
 @pytest.mark.skipif(os.name != "posix" or os.geteuid() == 0, reason="root writes through chmod")
 def test_unwritable_folder(tmp_path):
     locked = tmp_path / "locked"
