@@ -39,15 +39,15 @@ for what in ${@:-tests throughput validation}; do
       timeout ${THR_TIMEOUT:-300} python3 benchmarks/throughput.py --case coupled --device cuda:0 --sizes ${THR_SIZES:-1e6} \
         --json "$OUT/throughput_coupled.json" 2>"$OUT/throughput_coupled.err" | tee "$OUT/throughput_coupled.md" ;;
     throughput-all)
-      for c in water soil coupled sheet-pile; do
-        timeout ${THR_TIMEOUT:-200} python3 benchmarks/throughput.py --case $c --device cuda:0 --sizes ${THR_SIZES:-1e6} \
-          --json "$OUT/throughput_$c.json" 2>"$OUT/throughput_$c.err" | tee "$OUT/throughput_$c.md"
-      done
-      # three layers: direct launches (never checked captured), then captured
-      timeout ${THR_TIMEOUT:-200} python3 benchmarks/throughput.py --case sheet-pile-air --direct --device cuda:0 \
-        --sizes ${THR_SIZES:-1e6} --json "$OUT/throughput_air_direct.json" 2>"$OUT/throughput_air_direct.err" \
-        | tee "$OUT/throughput_air_direct.md"
-      timeout ${THR_TIMEOUT:-200} python3 benchmarks/throughput.py --case sheet-pile-air --device cuda:0 \
-        --sizes ${THR_SIZES:-1e6} --json "$OUT/throughput_air.json" 2>"$OUT/throughput_air.err" | tee "$OUT/throughput_air.md" ;;
+      # most wanted first (issue 6: the full coupled step and the air scenes), so a short call keeps them
+      t() { local tag=$1; shift; timeout ${THR_TIMEOUT:-200} python3 benchmarks/throughput.py "$@" --device cuda:0 \
+              --sizes ${THR_SIZES:-1e6} --json "$OUT/throughput_$tag.json" 2>"$OUT/throughput_$tag.err" \
+              | tee "$OUT/throughput_$tag.md"; }
+      t sheet-pile --case sheet-pile
+      t air_direct --case sheet-pile-air --direct  # three layers: never checked captured
+      t water --case water
+      t soil --case soil
+      t coupled --case coupled
+      t air --case sheet-pile-air ;;
   esac
 done
