@@ -38,12 +38,13 @@ def main(argv=None):
         sc.solver.t_end = sc.reservoir.ramp_time = args.ramp
         sc = rechecked(sc)  # --dx, --void-ratios, --ramp checked by name and range
         t0 = time.perf_counter()
-        series = dict(t=[], i=[], sigma=[], heave=[])
+        series = dict(t=[], i=[], sigma=[], heave=[], i_across=[])
 
-        def show(t, i, sig, h, e=e):
-            for k, v in zip(series, (t, i, sig, h)):
+        def show(t, i, sig, h, i_across, e=e):
+            for k, v in zip(series, (t, i, sig, h, i_across)):
                 series[k].append(v)
-            print(f"e {e} t {t:.3f} i {i:.3f} mean sigma'_yy {sig:9.1f} Pa heave {h * 1e3:.3f} mm", flush=True)
+            print(f"e {e} t {t:.3f} i {i:.3f} (across {i_across:.3f}) mean sigma'_yy {sig:9.1f} Pa "
+                  f"heave {h * 1e3:.3f} mm", flush=True)
 
         status, onset = "ok", float("nan")
         try:
@@ -56,9 +57,12 @@ def main(argv=None):
             print(status, flush=True)
         # the library's rule on the series kept by `show`, also for a run stopped by the guard
         tc, i_heave = heave_onset_gradient(series["t"], series["i"], series["heave"], args.heave)
+        i_across = heave_onset_gradient(series["t"], series["i_across"], series["heave"], args.heave)[1]
         print(f"e {e}: heave > {args.heave * 1e3:g} mm at t = {tc:.3f} s, "
-              f"i = {i_heave:.4g} (fitted; i_c = {i_c:.4g}, error {i_heave / i_c - 1:+.1%})", flush=True)
-        rows.append(dict(e=e, dx=args.dx, ramp=args.ramp, onset=onset, onset_by_heave=i_heave, i_c=i_c, status=status,
+              f"i = {i_heave:.4g} in the pore water, {i_across:.4g} across the column (fitted; i_c = {i_c:.4g}, "
+              f"errors {i_heave / i_c - 1:+.1%}, {i_across / i_c - 1:+.1%})", flush=True)
+        rows.append(dict(e=e, dx=args.dx, ramp=args.ramp, onset=onset, onset_by_heave=i_heave,
+                         across_by_heave=i_across, i_c=i_c, status=status,
                          wall_s=time.perf_counter() - t0, series=series))
         if args.out:
             with open(os.path.join(args.out, f"upward_seepage_e{e:g}_dx{args.dx:g}.json"), "w") as fh:

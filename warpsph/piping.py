@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from dataclasses import field as dc_field
 
 import numpy as np
 
@@ -396,11 +397,16 @@ class UpwardSeepageResult:
     critical_gradient: float  # (G_s - 1)/(1 + e)
     onset_by_heave: float = math.nan  # i (line fit) when the top heaves past heave_threshold; nan if not
     heave_threshold: float = math.nan  # [m]
+    # Delta h / L across the column: the head of the free water just below it minus that just above,
+    # over its height at rest (Terzaghi's i_c is this force balance: gamma_w Delta h = gamma' L)
+    overall_gradients: list = dc_field(default_factory=list)
+    overall_by_heave: float = math.nan  # Delta h / L (line fit) when the top heaves past heave_threshold
 
     def text(self) -> str:
         ic = self.critical_gradient
         return (f"onset of heave (top > {self.heave_threshold * 1e3:.3g} mm) at i = {self.onset_by_heave:.4g}, "
-                f"error {self.onset_by_heave / ic - 1.0:+.2%}; mean effective stress 0 at i = "
+                f"error {self.onset_by_heave / ic - 1.0:+.2%} (across the column Delta h / L = "
+                f"{self.overall_by_heave:.4g}, {self.overall_by_heave / ic - 1.0:+.2%}); mean effective stress 0 at i = "
                 f"{self.onset_gradient:.4g}; i_c = (G_s - 1)/(1 + e) = {ic:.4g}")
 
 
@@ -412,7 +418,10 @@ def upward_seepage_onset(scene, device=None, progress=None, heave_threshold=None
 
     The gradient is measured in the pore water itself: i = -dh/dy from a least-squares line
     through h = p/(rho_w g) + y of the water particles in the column, more than 2 dx from its
-    bottom and top (so the lag of the pore pressure behind the reservoirs does not enter). It
+    bottom and top (so the lag of the pore pressure behind the reservoirs does not enter). Beside
+    it the gradient across the column, Delta h / L, from the mean head of the water in bands
+    1.5-4 dx below the column's foot and above its top (the quantity of the force balance
+    gamma_w Delta h = gamma' L that defines i_c, and what a laboratory's manometers read). It
     scatters frame to frame (~0.1 at dx 5 mm), so the heave onset reads i off a line through
     the gradients of the frames from 0.3 s to the crossing, at the crossing time interpolated
     between frames (:func:`heave_onset_gradient`). The
@@ -442,20 +451,28 @@ def upward_seepage_onset(scene, device=None, progress=None, heave_threshold=None
         inside = ((xw > soil.lo[0]) & (xw < soil.hi[0]) & (yw > soil.lo[1] + 2 * dx) & (yw < soil.hi[1] - 2 * dx))
         head = w["pressure"][inside] / (scene.water.density * 9.81) + yw[inside]
         slope = float(np.polyfit(yw[inside], head, 1)[0]) if inside.sum() > 2 else math.nan
+        h_all = w["pressure"] / (scene.water.density * 9.81) + yw
+        across = (xw > soil.lo[0]) & (xw < soil.hi[0])
+        below = across & (yw > soil.lo[1] - 4 * dx) & (yw < soil.lo[1] - 1.5 * dx)
+        above = across & (yw > soil.hi[1] + 1.5 * dx) & (yw < soil.hi[1] + 4 * dx)
+        overall = (float((np.mean(h_all[below]) - np.mean(h_all[above])) / (soil.hi[1] - soil.lo[1]))
+                   if below.any() and above.any() else math.nan)
         s = fr.layers["soil"]
         top = (s["position"][:, 1] - s["displacement"][:, 1]) > soil.hi[1] - dx
         out.times.append(t)
         out.gradients.append(-slope)
+        out.overall_gradients.append(overall)
         out.mean_stress.append(float(np.mean(s["stress"][:, 4])))
         out.heaves.append(float(np.mean(s["displacement"][top, 1])))
         if progress is not None:
-            progress(t, out.gradients[-1], out.mean_stress[-1], out.heaves[-1])
+            progress(t, out.gradients[-1], out.mean_stress[-1], out.heaves[-1], overall)
         if math.isnan(out.onset_gradient) and len(out.times) >= 2 and out.mean_stress[-1] >= 0.0 > out.mean_stress[-2]:
             i0, i1 = out.gradients[-2], out.gradients[-1]
             s0, s1 = out.mean_stress[-2], out.mean_stress[-1]
             out.onset_gradient = i0 + (i1 - i0) * (0.0 - s0) / (s1 - s0)
         if math.isnan(out.onset_by_heave) and out.heaves[-1] > thr:
             out.onset_by_heave = heave_onset_gradient(out.times, out.gradients, out.heaves, thr)[1]
+            out.overall_by_heave = heave_onset_gradient(out.times, out.overall_gradients, out.heaves, thr)[1]
         if out.heaves[-1] > stop_factor * thr and not math.isnan(out.onset_by_heave):
             break
     return out
