@@ -96,6 +96,12 @@ def dam_break(device, quick, fine):
     for div in divisions:
         sc = warpsph.builtin_scene("dam-break")
         sc.solver.dx = L_DAM / div
+        # The run-up jet at the right wall leaves its 4L top at 3-4 m/s (L/25, T ~ 4.6): ballistically
+        # it rises to ~10L and at L/25 it crossed the scene's 6L domain top at T ~ 6.5-7 once the
+        # density floor kept the spray finite. For this stability case the walls are 8L and the domain
+        # 12L high, so that the physical splash stays in the tank and the domain.
+        sc.domain.hi[1] = 12 * L_DAM
+        sc.wall[0].hi[1] = 8 * L_DAM
         sim = Simulation(sc, device)
         lm = sim.model.layers["water"]
         m = lm.particle_mass

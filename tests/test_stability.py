@@ -283,31 +283,35 @@ def test_cohesive_block_stands_with_stress_diffusion():
     assert out[:, 0].max() < _block_bound(sc.soil) and out[:, 1].min() > 0.9, out
 
 
-def test_sheet_pile_dense_held():
+@pytest.mark.parametrize("name,t_end", [("sheet-pile-dense", 0.03), ("sheet-pile-air", 0.012)])
+def test_sheet_pile_held(name, t_end):
     """(d) sheet-pile-dense (8,110 particles, dx = 5 mm as piping.check_lattice requires, H =
-    0.22 m below its critical head) held for 0.03 s (~1,180 steps; measured 22 s): every value
-    finite, both layers inside the tank (0 <= x <= 0.4 m, y >= 0), no particle inside the
+    0.22 m below its critical head) held for 0.03 s (~1,180 steps; measured 22 s), and the three
+    layers of sheet-pile-air (the loose sand with an air pocket in the prism, 8,160 particles)
+    for 0.012 s (~1,100 steps at the air's acoustic dt): every value finite, every layer inside the
+    tank (0 <= x <= 0.4 m, y >= 0), no particle inside the
     pile or past it above its tip (a particle changes side only under the tip, or as water the
     reservoirs move from the downstream surface to the upstream one: none in this window, the
     downstream level has not risen), and the ledger exact (in = out = the moved mass)."""
-    sc = warpsph.builtin_scene("sheet-pile-dense")
+    sc = warpsph.builtin_scene(name)
     sim = Simulation(sc, "cpu")
     plate = sc.wall[1]
     xp, half, tip = plate.p0[0], 0.5 * plate.thickness, plate.p0[1]
     start = sim.frame().layers
     side0 = {n: np.sign(start[n]["position"][:, 0] - xp) for n in start}
-    for fr in _run(sim, 0.03, 3):
+    for fr in _run(sim, t_end, 3):
         _assert_finite(fr)
-        for name, f in fr.layers.items():
+        assert sorted(fr.layers) == sorted(start)
+        for layer, f in fr.layers.items():
             x = f["position"]
-            _assert_in_box(x, (0.0, 0.0), (0.4, math.inf), name)
+            _assert_in_box(x, (0.0, 0.0), (0.4, math.inf), layer)
             above = x[:, 1] > tip
-            assert not (above & (np.abs(x[:, 0] - xp) < half)).any(), name  # none inside the pile
-            crossed = above & (np.sign(x[:, 0] - xp) != side0[name])
-            if name == "water":  # moved by the reservoirs: onto the upstream surface
+            assert not (above & (np.abs(x[:, 0] - xp) < half)).any(), layer  # none inside the pile
+            crossed = above & (np.sign(x[:, 0] - xp) != side0[layer])
+            if layer == "water":  # moved by the reservoirs: onto the upstream surface
                 top = x[x[:, 0] < xp - half, 1].max()
-                crossed &= ~((side0[name] > 0) & (x[:, 1] > top - 3 * sc.solver.dx))
-            assert not crossed.any(), (name, np.flatnonzero(crossed)[:5])
+                crossed &= ~((side0[layer] > 0) & (x[:, 1] > top - 3 * sc.solver.dx))
+            assert not crossed.any(), (layer, np.flatnonzero(crossed)[:5])
     _assert_ledger_exact(sim)  # (in = out always: the reservoirs move water within the layer)
 
 

@@ -369,3 +369,37 @@ def test_fixed_dt_argument():
     solver.set_stop_time(state, 1e9)
     solver.step(state, state, dt=1e-4)
     assert abs(state.time_host() - 1e-4) < 1e-4 * 6e-8  # dt is held in float32
+
+
+def _bursting_cluster(floor: float, rate: float = 100.0):
+    """A 5 x 5 cluster of water particles (dx = 1 cm) bursting radially, v = rate (x - x_c) (1 m/s per
+    cm), no gravity, no walls: each particle's neighbours fly away, so its continuity density falls
+    as spray's does (the particles at the edge fastest)."""
+    b = ModelBuilder(2, 0.01, (0.0, 0.0), (1.0, 1.0), gravity=(0.0, 0.0))
+    b.add_water(MaterialWater(sound_speed=20.0, density_floor=floor))
+    g = (np.arange(5) - 2) * 0.01
+    x = np.array([[0.5 + u, 0.5 + w] for u in g for w in g])
+    b.add_particles("water", x, velocity=rate * (x - 0.5))
+    model = b.finalize("cpu")
+    solver = Solver(model, SolverConfig(dx=0.01, gravity=[0.0, 0.0]))
+    state = model.state()
+    solver.initialize(state)
+    solver.set_stop_time(state, 1.0e9)
+    rho_min = np.inf
+    for _ in range(300):
+        solver.step(state, state)
+        rho_min = min(rho_min, float(state.layers["water"].particle_density.numpy().min()))
+    return rho_min, state.layers["water"].particle_pressure.numpy()
+
+
+def test_density_floor_bounds_a_bursting_cluster():
+    """Spray that loses its neighbours (THEORY section 2, density floor): a cluster bursting apart.
+    Without the floor its continuity density falls far below rho0 (the dam break's spray reached
+    0.04 rho0); with water.density_floor = 0.9 it stops at 0.9 rho0 (float32) and the pressure at
+    the Tait value there, B (0.9^7 - 1) = -0.522 B."""
+    free, _ = _bursting_cluster(0.0)
+    assert free < 0.8 * 1000.0  # measured 748 kg/m^3
+    floored, p = _bursting_cluster(0.9)
+    assert floored == pytest.approx(900.0, rel=1e-6)
+    b = 1000.0 * 20.0**2 / 7.0
+    assert p.min() >= b * (0.9**7 - 1.0) * (1 + 1e-5)

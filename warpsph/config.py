@@ -83,6 +83,10 @@ class MaterialWater:
     viscosity: float = param(1.0e-6, doc="kinematic viscosity nu", unit="m^2/s", ge=0.0)
     artificial_viscosity: float = param(0.0, doc="Monaghan alpha", ge=0.0, le=1.0)
     density_diffusion: float = param(0.0, doc="delta-SPH coefficient delta (0.1 typical)", ge=0.0, le=1.0)
+    density_floor: float = param(0.9, doc="floor on a particle's intrinsic density rho/n as a fraction of rho0 "
+                                 "(0 = none): weakly compressible water holds |rho/rho0 - 1| ~ 1 %, so only spray "
+                                 "that has lost its neighbours falls below 0.9, where its Tait tension p/rho^2 "
+                                 "would grow without bound (docs/THEORY.md section 2)", ge=0.0, lt=1.0)
     diffusion_correction: str = param("auto", doc="linear part of the density the diffusion leaves "
                                       "alone: hydrostatic (rho0 g/c0^2, Fourtakas et al. 2019) or renormalized "
                                       "(the local gradient, Antuono et al. 2010; one more pass; for seepage, "

@@ -43,6 +43,7 @@ class WaterParams:
     h_max: float  # cap on h (grid radius / 2)
     variable_h: int  # 1: update h from mass and density
     difference_form: int  # 1: pore water takes the difference form of grad p in soil (water_momentum)
+    rho_floor: float  # floor on the intrinsic density rho/n as a fraction of rho0 (0: none; air: none)
 
 
 @wp.func
@@ -298,10 +299,12 @@ def water_density_update(
     p_out: wp.array(dtype=float),
     h_out: wp.array(dtype=float),
 ):
-    """rho^(n+1) = rho^n + dt drho/dt, the pore pressure p = EOS(rho^(n+1)/n) of the
+    """rho^(n+1) = rho^n + dt drho/dt, floored at rho_floor rho0 n (water: spray that has lost
+    its neighbours, whose continuity density would fall towards 0 and its tension p/rho^2 grow
+    without bound; docs/THEORY.md section 2), the pore pressure p = EOS(rho^(n+1)/n) of the
     intrinsic density and, if variable, h from m/rho."""
     i = wp.tid()
-    r = rho[i] + float(dt_arr[0]) * drho[i]
+    r = wp.max(rho[i] + float(dt_arr[0]) * drho[i], wat.rho_floor * wat.rho0 * poro[i])
     rho_out[i] = r
     p_out[i] = tait_pressure(r / poro[i], wat)
     if wat.variable_h != 0:

@@ -126,6 +126,7 @@ class WaterLayerSolver(LayerSolver):
         p.h_max = VARIABLE_H_LIMIT * h0
         p.variable_h = int(config.variable_h)
         p.difference_form = int(getattr(mat, "pore_pressure_gradient", "symmetric") == "difference")
+        p.rho_floor = float(getattr(mat, "density_floor", 0.0))  # the air has none
         self.params = p
 
     def time_step_limits(self) -> list[float]:
