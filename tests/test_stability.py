@@ -174,6 +174,39 @@ def test_stiff_drag_submerged_soil_at_the_acoustic_time_step():
     _assert_ledger_exact(sim)
 
 
+def test_stiff_drag_air_in_soil_at_the_acoustic_time_step():
+    """(b) Stiff drag for the air layer: air-escape (a 3 cm air pocket in rigid sand under water) at
+    dx = 1 cm with k = 1e-5 m/s, so the air's conductivity k_a = k nu_w/nu_a = 6.7e-7 m/s and its
+    drag relaxation time k_a/(n g) = 1.4e-7 s, ~300 times below the step. dt stays the acoustic
+    limit of the fastest layer, min cfl h/(c + |v|max) (air c = 100 m/s; the rigid sand sets none),
+    with the force limit above it, as without drag. The pocket stays put: the tank's two-fluid Darcy
+    speed at this k is U = 1.9e-5 m/s (1e-3 of the k = 1e-2 figure, 1.878 cm/s: the speed is linear
+    in k), 4e-7 m in 0.02 s; bound 0.05 dx on the centroid's rise for the start's acoustic jitter
+    (measured 4e-5 dx; the air's largest speed 1.4e-4 m/s; the force limit ~1000 x the step).
+    Every value finite, every layer in the tank, the ledger exact (620 steps, ~3 s)."""
+    sc = warpsph.builtin_scene("air-escape")
+    sc.solver.dx = 0.01
+    sc.soil.permeability = 1e-5
+    sim = Simulation(sc, "cpu")
+    cfg = sc.solver
+    h = cfg.h_factor * cfg.dx
+    y0 = sim.frame().layers["air"]["position"][:, 1].mean()
+    lo, hi = sc.domain.lo, sc.domain.hi
+    for fr in _run(sim, 0.02, 4):
+        _assert_finite(fr)
+        for name, f in fr.layers.items():
+            _assert_in_box(f["position"], lo, hi, name)
+        assert abs(fr.layers["air"]["position"][:, 1].mean() - y0) < 0.05 * cfg.dx
+        s = sim.solver.stats.numpy()
+        acoustic = min(cfg.cfl * h / (mat.sound_speed + s[lay.stats_offset])
+                       for lay, mat in ((lay, getattr(sc, lay.name)) for lay in sim.solver.layers)
+                       if lay.name != "soil")
+        amax = max(s[lay.stats_offset + 1] for lay in sim.solver.layers)
+        assert _next_dt(sim) == pytest.approx(acoustic, rel=1e-6)
+        assert cfg.force_number * math.sqrt(h / amax) > acoustic
+    _assert_ledger_exact(sim)
+
+
 DX_BLOCK = 0.01
 
 
