@@ -157,6 +157,41 @@ def still_water(device, quick):
                  in_box=acc["in_box"])]
 
 
+def still_coupled(device, quick):
+    """submerged-soil (0.1 m of sand under 0.1 m of water, both at rest, damped to 0.3 s) for 1e5
+    steps: the pore pressure and the effective stress keep their profiles (VALIDATION case 7's
+    errors at the start and the end), the kinetic energy of both layers stays bounded, the soil
+    does not creep (largest displacement per frame), both layers stay in the box."""
+    sc = warpsph.builtin_scene("submerged-soil")
+    steps = 10_000 if quick else 100_000
+    sc.solver.max_steps = steps
+    sc.solver.t_end = 10.0  # ~1.4e5 steps at the soil's acoustic dt (6.8e-5 s): max_steps ends it first
+    frames = 100
+    sim = Simulation(sc, device)
+    m = {n: lm.particle_mass for n, lm in sim.model.layers.items()}
+    weight = sum(m[n] * lm.count for n, lm in sim.model.layers.items()) * G * 0.2
+    err0 = A.submerged_errors(sim.frame(), sc, 0.2, 0.1)
+    acc = dict(ke=[], disp=[], in_box=True)
+
+    def each(fr):
+        acc["ke"].append(sum(A.kinetic_energy(f["velocity"], m[n]) for n, f in fr.layers.items()) / weight)
+        acc["disp"].append(float(np.linalg.norm(fr.layers["soil"]["displacement"], axis=1).max()))
+        for f in fr.layers.values():
+            acc["in_box"] &= _in_box(f["position"], (0.0, 0.0), (0.1, 0.25))
+        acc["err"] = A.submerged_errors(fr, sc, 0.2, 0.1)
+
+    status, wall = _drive(sim, sc.solver.t_end, frames, each)
+    ke, disp = np.array(acc["ke"]), np.array(acc["disp"])
+    half = len(ke) // 2
+    end = acc.get("err", {})
+    return [_row("still-coupled (submerged-soil)", sim, status, wall,
+                 pore_pressure_l2_start=err0["pore_pressure"], pore_pressure_l2_end=end.get("pore_pressure"),
+                 sigma_eff_l2_start=err0["effective_stress"], sigma_eff_l2_end=end.get("effective_stress"),
+                 ke_over_Mgh_first_half=float(ke[:half].max()), ke_over_Mgh_second_half=float(ke[half:].max()),
+                 soil_disp_max_m=float(disp.max()), soil_disp_half_m=float(disp[half - 1]),
+                 soil_disp_end_m=float(disp[-1]), in_box=acc["in_box"])]
+
+
 def stiff_drag(device, quick):
     rows = []
     sc = warpsph.builtin_scene("darcy-column")
@@ -254,7 +289,7 @@ def sheet_pile(device, quick):
                  in_box=acc["in_box"], soil_disp_max_m=acc["disp"], moved_kg=sim.mass_ledger()["water"]["in"])]
 
 
-CASES = ("dam-break", "still-water", "stiff-drag", "cohesive-block", "sheet-pile")
+CASES = ("dam-break", "still-water", "still-coupled", "stiff-drag", "cohesive-block", "sheet-pile")
 
 
 def _markdown(rows) -> str:
@@ -289,6 +324,8 @@ def main(argv=None):
             rows += dam_break(args.device, args.quick, args.fine)
         elif c == "still-water":
             rows += still_water(args.device, args.quick)
+        elif c == "still-coupled":
+            rows += still_coupled(args.device, args.quick)
         elif c == "stiff-drag":
             rows += stiff_drag(args.device, args.quick)
         elif c == "cohesive-block":
