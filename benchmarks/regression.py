@@ -1,7 +1,8 @@
 """No-regression guard for the GPU throughput figures (issue 6).
 
 Every run of ``benchmarks/throughput.py`` compares its rows with the last figures recorded for
-the same case on the same card (device name as Warp reports it) at the same size (particle count
+the same case on the same card (device name as Warp reports it), launched the same way (captured
+graph or direct launches; entries without the key were captured) at the same size (particle count
 within ``rel`` of each other) and prints the ratio of the step times; ``--record`` appends the
 new rows to the history, ``benchmarks/results/throughput_history.json``, with the commit and the
 date. Figures of another card are never compared (H100 and H200 differ; GPU.md).
@@ -28,11 +29,12 @@ def load(path: str = HISTORY) -> list:
         return json.load(fh)
 
 
-def last_recorded(history: list, case: str, device: str, particles: int, rel: float = 0.05):
-    """The latest entry of ``case`` on ``device`` whose particle count is within ``rel`` of
-    ``particles``; None if there is none."""
+def last_recorded(history: list, case: str, device: str, particles: int, rel: float = 0.05, graph: bool = True):
+    """The latest entry of ``case`` on ``device``, captured (``graph``) or not, whose particle count
+    is within ``rel`` of ``particles``; None if there is none."""
     for e in reversed(history):
-        if e["case"] == case and e["device"] == device and abs(e["particles"] - particles) <= rel * particles:
+        if (e["case"] == case and e["device"] == device and e.get("graph", True) == graph
+                and abs(e["particles"] - particles) <= rel * particles):
             return e
     return None
 
@@ -42,10 +44,12 @@ def compare(rows: list, history: list, case: str, slower: float = 1.10) -> list[
     'REGRESSION' where the ratio exceeds ``slower``."""
     lines = []
     for r in rows:
-        base = last_recorded(history, case, r["device"], r["particles"])
-        head = f"{case} {r['particles']:,} particles on {r['device']}: {r['step_ms']:.4g} ms/step"
+        graph = r.get("graph", True)
+        base = last_recorded(history, case, r["device"], r["particles"], graph=graph)
+        head = (f"{case} {r['particles']:,} particles on {r['device']} ({'captured' if graph else 'direct'}): "
+                f"{r['step_ms']:.4g} ms/step")
         if base is None:
-            lines.append(f"{head}; no figure recorded for this case, card and size")
+            lines.append(f"{head}; no figure recorded for this case, card, launch and size")
             continue
         ratio = r["step_ms"] / base["step_ms"]
         flag = "  REGRESSION" if ratio > slower else ""
@@ -73,7 +77,8 @@ def record(rows: list, case: str, path: str = HISTORY, rev: str | None = None) -
     rev = commit() if rev is None else rev
     day = datetime.date.today().isoformat()
     for r in rows:
-        hist.append({"case": case, "device": r["device"], "particles": int(r["particles"]),
+        hist.append({"case": case, "device": r["device"], "graph": bool(r.get("graph", True)),
+                     "particles": int(r["particles"]),
                      "step_ms": float(r["step_ms"]), "ns_per_particle_step": float(r["ns_per_particle_step"]),
                      "commit": rev, "date": day})
     tmp = path + ".tmp"

@@ -151,7 +151,8 @@ def main(argv=None):
     ap.add_argument("--case", default="water", choices=tuple(SCENES),
                     help="water: dam break; soil: column collapse (stress update + momentum); "
                          "coupled: submerged soil (water + soil layers, porosity and drag passes); "
-                         "sheet-pile: sheet-pile-loose, the full coupled step with reservoirs (dx divides 5 mm); "
+                         "sheet-pile: sheet-pile-loose, the full coupled step (its reservoirs move water between "
+                         "batches, not in the timed steps; dx divides 5 mm); "
                          "sheet-pile-air: sheet-pile-air, three layers")
     ap.add_argument("--direct", action="store_true", help="time direct launches, not the captured step")
     args = ap.parse_args(argv)
@@ -171,7 +172,8 @@ def main(argv=None):
             json.dump(rows, fh, indent=1)
     title = {"water": "water step, 2-D dam break", "soil": "soil step, 2-D column collapse",
              "coupled": "coupled water + soil step, 2-D submerged soil (particles of both layers)",
-             "sheet-pile": "full coupled step, 2-D sheet-pile-loose with reservoirs (particles of both layers)",
+             "sheet-pile": "full coupled step, 2-D sheet-pile-loose (particles of both layers; reservoir moves "
+                           "between batches not timed)",
              "sheet-pile-air": "three-layer step, 2-D sheet-pile-air (particles of all layers)"}[args.case]
     print(f"\n{title}, fp32, {name}, {'direct launches' if args.direct else 'captured'}")
     if args.case in ("coupled", "sheet-pile", "sheet-pile-air"):

@@ -166,6 +166,9 @@ def _short(name, t_end, frames):
     ("air-pocket", "air", "particle_velocity", "position", 50, 0.002),
     # water + soil: a NaN stress in the submerged sand (the coupling's drag and buoyancy pass it on)
     ("submerged-soil", "soil", "particle_stress", "stress", 200, 0.004),
+    # a NaN velocity in the soil: it moves its own particle (position) and, in the same step, turns
+    # the neighbours' stress non-finite, so the stress alone would name the wrong particle
+    ("column-collapse", "soil", "particle_velocity", "position", 1000, 0.004),
     # three layers: a NaN stress in sheet-pile-air's sand under the pocket
     ("sheet-pile-air", "soil", "particle_stress", "stress", 1300, 0.002),
 ])
@@ -173,8 +176,9 @@ def test_guard_names_the_layer_the_particle_and_the_quantity_in_every_layer(tmp_
                                                                           pid, t_end):
     """The same fault as the water test, put into the soil's stress or the air's velocity of a
     soil-only, water+air, water+soil and three-layer scene: the guard stops at the first step after
-    the fault, names the layer, the particle it was put into and the quantity (a soil particle's
-    stress is named before its neighbours' accelerations, which turn non-finite in the same step),
+    the fault, names the layer, the particle it was put into and the quantity (the most upstream
+    one: a faulty velocity has moved its particle, a faulty stress has not, while both reach the
+    neighbours' stress or acceleration in the same step),
     and writes a last good state with only finite values, from before the fault."""
     sim = Simulation(_short(name, t_end, 2), "cpu")
     bad_step = 12

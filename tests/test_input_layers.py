@@ -8,6 +8,7 @@ import copy
 import math
 import tomllib
 
+import numpy as np
 import pytest
 import warp as wp
 from hypothesis import HealthCheck, given, settings
@@ -130,7 +131,7 @@ def test_time_step_above_the_acoustic_limit_fails_before_any_kernel(monkeypatch,
         Simulation(sc, "cpu")
     assert launches == []
     quoted = float(str(err.value).split("limit ")[1].split(" s")[0])
-    assert quoted == pytest.approx(limit, rel=2e-3)  # printed to 3 digits
+    assert quoted == pytest.approx(limit, rel=5e-3)  # printed to 3 significant digits
     monkeypatch.setattr(wp, "launch", real)
     sc.solver.dt = 0.9 * limit
     Simulation(sc, "cpu")
@@ -166,3 +167,34 @@ def test_random_mutations_of_a_three_layer_scene_load_or_raise_config_error(muta
         assert str(exc)
         return
     assert load_scene(scene_to_toml(scene), is_text=True) == scene
+
+
+@pytest.mark.parametrize("name,dx", [("upward-seepage", 0.01), ("darcy-reservoirs", 0.004), ("sheet-pile-air", 0.005)])
+def test_blocks_sharing_a_face_on_the_lattice_fill_it_once(name, dx):
+    """Blocks of one layer that share a face lying on a lattice point (i + 1/2) dx (upward-seepage's
+    water at x = 0.095 m for dx = 1 cm; the lattice box is closed, so both blocks hold that row):
+    every point of the layer's union is filled exactly once, the count equals the union's lattice
+    points (brute force over the blocks' points), and no two particles of a layer coincide."""
+    from warpsph.geometry import lattice
+
+    sc = warpsph.builtin_scene(name)
+    sc.solver.dx = dx
+    b = builder_from_scene(sc)
+    for layer in b._layers:
+        x = np.concatenate(b._layers[layer]["x"])[:, :2]
+        keys = np.round(x / dx - 0.5).astype(np.int64)
+        assert len(np.unique(keys, axis=0)) == len(x), layer  # no doubles
+        union = set()
+        for blk in sc.block:
+            if blk.layer == layer:
+                pts = lattice(blk.lo, blk.hi, dx, 2)
+                if blk.shape == "ellipse":
+                    pts = pts[b._inside(pts, blk.lo, blk.hi, "ellipse")]
+                union |= set(map(tuple, np.round(pts[:, :2] / dx - 0.5).astype(np.int64).tolist()))
+        carved = [blk for blk in sc.block if blk.carve and blk.layer != layer]
+        for blk in carved:  # the other fluid's carve removes this layer's points inside it
+            pts = np.array([[(i + 0.5) * dx, (j + 0.5) * dx, 0.0] for i, j in union])
+            inside = b._inside(pts, blk.lo, blk.hi, blk.shape)
+            union -= {tuple(k) for k, m in zip(np.round(pts[:, :2] / dx - 0.5).astype(np.int64).tolist(), inside) if m}
+        if layer != "soil" or not carved:
+            assert len(x) == len(union), (layer, len(x), len(union))

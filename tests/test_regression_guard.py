@@ -36,6 +36,11 @@ def test_compares_with_the_latest_figure_of_the_same_card_case_and_size(reg, tmp
     assert "ratio 1.200" in lines[1] and "REGRESSION" in lines[1]  # 9.0 / 7.5
     assert "no figure recorded" in lines[2]  # 1e5 is not within 5 % of any recorded size
     assert "ratio 3.000" in reg.compare([row(1_000_000, 3.0, "NVIDIA H200")], hist, "water")[0]
+    direct = dict(row(1_000_000, 1.9), graph=False)  # direct launches are not compared with captured figures
+    assert "no figure recorded" in reg.compare([direct], hist, "water")[0]
+    reg.record([direct], "water", path, rev="eee")
+    assert "ratio 1.000" in reg.compare([direct], reg.load(path), "water")[0]
+    assert "bbb" in reg.compare([row(1_000_000, 1.8)], reg.load(path), "water")[0]  # captured: still bbb
 
 
 def test_record_keeps_the_history_whole(reg, tmp_path):
@@ -49,8 +54,8 @@ def test_record_keeps_the_history_whole(reg, tmp_path):
 def test_the_recorded_gpu_figures_are_in_the_history(reg):
     """The figures of RESULTS.md's throughput tables are the guard's first baselines."""
     hist = reg.load()
-    h100 = [e for e in hist if e["device"] == "NVIDIA H100 80GB HBM3"]
-    water = reg.last_recorded(h100, "water", "NVIDIA H100 80GB HBM3", 999_698)
-    soil = reg.last_recorded(h100, "soil", "NVIDIA H100 80GB HBM3", 999_698)
-    assert water["commit"] == "325bea0" and water["step_ms"] == pytest.approx(1.99, abs=0.005)
-    assert soil["step_ms"] == pytest.approx(3.11, abs=0.005)
+    h100 = {(e["case"], e["commit"], e["particles"]): e["step_ms"] for e in hist
+            if e["device"] == "NVIDIA H100 80GB HBM3"}
+    assert h100[("water", "325bea0", 999_698)] == pytest.approx(1.99, abs=0.005)
+    assert h100[("water", "21f5ede", 3_998_792)] == pytest.approx(7.59, abs=0.005)
+    assert h100[("soil", "09d8952", 999_698)] == pytest.approx(3.11, abs=0.005)

@@ -104,6 +104,11 @@ class ModelBuilder:
         lay["v"].append(vel)
         lay["rho"].append(rho)
 
+    def _lattice_keys(self, pos) -> np.ndarray:
+        """One integer per lattice point (i + 1/2) dx of ``pos`` (N x 3)."""
+        idx = np.round(pos[:, : self.dim] / self.dx - 0.5).astype(np.int64) + 2**20
+        return idx @ (np.int64(2) ** (21 * np.arange(self.dim, dtype=np.int64)))
+
     def particle_count(self, layer: str) -> int:
         """Particles added to ``layer`` so far."""
         return int(sum(len(x) for x in self._layers[layer]["x"]))
@@ -128,6 +133,8 @@ class ModelBuilder:
             for k, x in enumerate(lay["x"]):
                 out = ~self._inside(x, lo, hi, shape)
                 lay["x"][k], lay["v"][k], lay["rho"][k] = x[out], lay["v"][k][out], lay["rho"][k][out]
+            if "lattice_keys" in lay:  # the carved points may be filled again by a later block of the layer
+                lay["lattice_keys"] = set(self._lattice_keys(np.concatenate(lay["x"])).tolist()) if lay["x"] else set()
 
     def add_block(self, layer: str, lo, hi, velocity=None, pressure: str = "hydrostatic", k0: float = 0.0,
                   top_pressure: float = 0.0, shape: str = "box"):
@@ -149,6 +156,13 @@ class ModelBuilder:
         pos = geometry.lattice(lo, hi, self.dx, self.dim)
         if shape != "box":
             pos = pos[self._inside(pos, lo, hi, shape)]
+        # a lattice point on a face two blocks of the layer share belongs to the first of them
+        # (the lattice box is closed): the layer's blocks tile space without doubled particles
+        keys = self._lattice_keys(pos)
+        seen = lay.setdefault("lattice_keys", set())
+        fresh = np.array([k not in seen for k in keys.tolist()], bool) if seen else np.ones(len(pos), bool)
+        pos = pos[fresh]
+        seen.update(keys[fresh].tolist())
         vel = None if velocity is None else np.repeat(np.asarray(velocity, float)[None], len(pos), 0)
         depth_load = None
         if pressure == "hydrostatic" and np.any(self.gravity):
@@ -436,7 +450,8 @@ def builder_from_scene(scene: Scene) -> ModelBuilder:
         b.add_block(blk.layer, blk.lo, blk.hi, blk.velocity, blk.pressure, blk.k0, blk.top_pressure, blk.shape)
         if b.particle_count(blk.layer) == before:
             raise ConfigError(f"block[{i}] = [{blk.lo}, {blk.hi}]: holds no particle at solver.dx = {s.dx} [m] "
-                              f"(the lattice points are (i + 1/2) dx); make it span one of them or lower dx")
+                              f"(the lattice points are (i + 1/2) dx, each filled once per layer); make it span one "
+                              f"that no earlier block of layer {blk.layer!r} fills, or lower dx")
     for w in scene.wall:
         if w.kind == "box":
             b.add_wall_box(w.lo, w.hi, w.open or (), w.slip, w.velocity, w.layers, w.seen_by, w.free_slip or ())

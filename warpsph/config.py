@@ -394,10 +394,11 @@ class Scene:
         for i, b in enumerate(self.block):
             if b.layer == "soil" and (b.top_pressure or b.carve):
                 raise ConfigError(f"block[{i}]: top_pressure and carve are for water and air blocks")
-        for i, a in enumerate(self.block):  # a layer's blocks must not overlap: their particles would double
-            for j in range(i):
+        for i, a in enumerate(self.block):  # a layer's box blocks must not overlap (ellipses: the builder
+            for j in range(i):               # keeps the first block's particle where two fill one point)
                 b = self.block[j]
-                if a.layer == b.layer and all(min(a.hi[k], b.hi[k]) > max(a.lo[k], b.lo[k]) for k in range(d)):
+                if (a.layer == b.layer and a.shape == b.shape == "box"
+                        and all(min(a.hi[k], b.hi[k]) > max(a.lo[k], b.lo[k]) for k in range(d))):
                     raise ConfigError(f"block[{j}] = [{b.lo}, {b.hi}] and block[{i}] = [{a.lo}, {a.hi}] (both "
                                       f"layer {a.layer!r}): they overlap, so the particles there would be doubled; "
                                       "a layer's blocks must not overlap (other layers may: carve = true removes "

@@ -263,20 +263,22 @@ class InstabilityError(RuntimeError):
 def raise_instability(model: Model, state: State, layers):
     """Raise the InstabilityError for the layer(s) whose guard flag is set (``layers``: a name or
     a list). A fault spreads to the neighbours in the step it appears, across layers too, so the
-    particle named is the one whose most upstream quantity is non-finite, in the order stress,
-    plastic strain (soil), position, velocity, density, acceleration: a NaN velocity has moved
-    its own particle (position) while it reached the neighbours' density and acceleration only; a
-    NaN stress reaches the neighbours' accelerations. The other layers affected are listed."""
+    particle named is the one whose most upstream quantity is non-finite, in the order position,
+    stress, plastic_strain (soil), density, velocity, acceleration. A step drifts first, then
+    updates density and stress from the velocities, then the accelerations, then kicks: a NaN
+    velocity has moved its own particle (position) while it reached only the neighbours' density,
+    stress and acceleration; a NaN stress or density reaches the neighbours' accelerations and
+    velocities, not their positions. The other layers affected are listed."""
     names = [layers] if isinstance(layers, str) else list(layers)
     t = state.time_host()
-    order = ("stress", "plastic strain", "position", "velocity", "density", "acceleration")
+    order = ("position", "stress", "plastic_strain", "density", "velocity", "acceleration")
     found = {}  # layer -> {quantity: bad mask}
     for name in names:
         ls = state.layers[name]
         quantities = [("position", ls.particle_position), ("velocity", ls.particle_velocity),
                       ("density", ls.particle_density), ("acceleration", ls.particle_acceleration)]
         if ls.particle_stress is not None:
-            quantities += [("stress", ls.particle_stress), ("plastic strain", ls.particle_plastic_strain)]
+            quantities += [("stress", ls.particle_stress), ("plastic_strain", ls.particle_plastic_strain)]
         found[name] = {qty: ~np.isfinite(arr.numpy().reshape(len(arr), -1)).all(axis=1) for qty, arr in quantities}
     for qty in order:
         for name in names:
