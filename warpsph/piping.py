@@ -420,7 +420,7 @@ def upward_seepage_onset(scene, device=None, progress=None, heave_threshold=None
     through h = p/(rho_w g) + y of the water particles in the column, more than 2 dx from its
     bottom and top (so the lag of the pore pressure behind the reservoirs does not enter). Beside
     it the gradient across the column, Delta h / L, from the mean head of the water in bands
-    1.5-4 dx below the column's foot and above its top (the quantity of the force balance
+    1-4 dx below the screen under the column and above the column's top (the quantity of the force balance
     gamma_w Delta h = gamma' L that defines i_c, and what a laboratory's manometers read). It
     scatters frame to frame (~0.1 at dx 5 mm), so the heave onset reads i off a line through
     the gradients of the frames from 0.3 s to the crossing, at the crossing time interpolated
@@ -437,6 +437,12 @@ def upward_seepage_onset(scene, device=None, progress=None, heave_threshold=None
     if not stop_factor >= 1.0:
         raise ConfigError(f"stop_factor = {stop_factor!r}: must be >= 1 (the run stops past stop_factor x "
                           "the threshold)")
+    # the free water below the column is under the screen (a plate only the soil sees), whose
+    # underside is on the 5 mm geometry: bands whole dx from it and from the soil top fall between
+    # lattice rows
+    screens = [w for w in scene.wall if w.kind == "plate" and w.seen_by == ["soil"]
+               and abs(w.p0[1] - w.p1[1]) < 1e-12 and w.p0[1] <= soil.lo[1] + 1e-9]
+    foot = (max(w.p0[1] - 0.5 * w.thickness for w in screens) if screens else soil.lo[1])
     sim = Simulation(scene, device)
     out = UpwardSeepageResult([], [], [], [], math.nan,
                               (scene.soil.specific_gravity - 1.0) / (1.0 + scene.soil.void_ratio),
@@ -453,8 +459,8 @@ def upward_seepage_onset(scene, device=None, progress=None, heave_threshold=None
         slope = float(np.polyfit(yw[inside], head, 1)[0]) if inside.sum() > 2 else math.nan
         h_all = w["pressure"] / (scene.water.density * 9.81) + yw
         across = (xw > soil.lo[0]) & (xw < soil.hi[0])
-        below = across & (yw > soil.lo[1] - 4 * dx) & (yw < soil.lo[1] - 1.5 * dx)
-        above = across & (yw > soil.hi[1] + 1.5 * dx) & (yw < soil.hi[1] + 4 * dx)
+        below = across & (yw > foot - 4 * dx) & (yw < foot - dx)
+        above = across & (yw > soil.hi[1] + dx) & (yw < soil.hi[1] + 4 * dx)
         overall = (float((np.mean(h_all[below]) - np.mean(h_all[above])) / (soil.hi[1] - soil.lo[1]))
                    if below.any() and above.any() else math.nan)
         s = fr.layers["soil"]
