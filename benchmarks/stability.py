@@ -269,23 +269,35 @@ def sheet_pile(device, quick):
     xp, half, tip = plate.p0[0], 0.5 * plate.thickness, plate.p0[1]
     start = sim.frame().layers
     side0 = {n: np.sign(start[n]["position"][:, 0] - xp) for n in start}
-    acc = dict(crossed=0, inside=0, in_box=True, disp=0.0)
+    prev = {n: start[n]["position"].copy() for n in start}
+    acc = dict(crossed=0, through=0, inside=set(), in_box=True, disp=0.0)
 
     def each(fr):
         for name, f in fr.layers.items():
             x = f["position"]
             acc["in_box"] &= _in_box(x, (0.0, 0.0), (0.4, np.inf))
             above = x[:, 1] > tip
-            acc["inside"] += int((above & (np.abs(x[:, 0] - xp) < half)).sum())
+            acc["inside"] |= {(name, int(i)) for i in f["id"][above & (np.abs(x[:, 0] - xp) < half)]}
             crossed = above & (np.sign(x[:, 0] - xp) != side0[name])
             if name == "water":  # moved by the reservoirs onto the upstream surface
                 top = x[x[:, 0] < xp - half, 1].max()
                 crossed &= ~((side0[name] > 0) & (x[:, 1] > top - 3 * sc.solver.dx))
-            acc["crossed"] += int(crossed.sum())
+            acc["crossed"] = max(acc["crossed"], int(crossed.sum()))  # seepage under the tip counts here too
+            # through the pile: the straight path since the last frame (frames 0.1 s apart: pore water moves
+            # < 1 mm) crosses x = xp above the tip (a move from one side to the other, not round the tip)
+            x0 = prev[name]  # frames are in id order; the reservoirs move particles, they add or remove none
+            a, b = x0[:, 0] - xp, x[:, 0] - xp
+            cut = (a * b < 0.0) & (np.abs(a) + np.abs(b) > 0.0)
+            w = np.where(cut, np.abs(a) / np.maximum(np.abs(a) + np.abs(b), 1e-30), 0.0)
+            y_cut = x0[:, 1] + w * (x[:, 1] - x0[:, 1])
+            jump = np.linalg.norm(x - x0, axis=1) > 5 * sc.solver.dx  # a reservoir transfer, not a flow
+            acc["through"] += int((cut & (y_cut > tip) & ~jump).sum())
+            prev[name] = x.copy()
         acc["disp"] = max(acc["disp"], float(np.linalg.norm(fr.layers["soil"]["displacement"], axis=1).max()))
 
     status, wall = _drive(sim, t_end, 20, each)
-    return [_row("sheet-pile-dense H=0.22", sim, status, wall, crossed_pile=acc["crossed"], inside_pile=acc["inside"],
+    return [_row("sheet-pile-dense H=0.22", sim, status, wall, through_pile=acc["through"],
+                 on_other_side_above_tip_max=acc["crossed"], inside_pile=len(acc["inside"]),
                  in_box=acc["in_box"], soil_disp_max_m=acc["disp"], moved_kg=sim.mass_ledger()["water"]["in"])]
 
 
