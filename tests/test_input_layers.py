@@ -21,19 +21,12 @@ from warpsph.config import scene_from_dict
 from warpsph.scenes import builtin_text
 from warpsph.simulation import Simulation
 
+from test_config import _get, _set  # noqa: E402  (the mutation helpers of the water-table tests)
+
 
 def three_layers() -> dict:
     """sheet-pile-air: water, loose sand, an air pocket, reservoirs."""
     return tomllib.loads(builtin_text("sheet-pile-air"))
-
-
-def _set(path, value):
-    def mutate(d):
-        node = d
-        for key in path[:-1]:
-            node = node[key]
-        node[path[-1]] = value
-    return mutate
 
 
 BAD = [
@@ -46,6 +39,8 @@ BAD = [
     ("air-unknown-key", _set(("air", "bogus"), 1), ["air:", "unknown key", "bogus", "allowed: density"]),
     ("air-wrong-type", _set(("air", "density"), "light"), ["air.density = 'light'", "must be a number"]),
     ("air-not-a-table", _set(("air",), "x"), ["air = 'x'", "must be a table"]),
+    ("water-density-floor-1", _set(("water", "density_floor"), 1.0), ["water.density_floor = 1.0", ">= 0.0 and < 1.0"]),
+    ("water-density-floor-negative", _set(("water", "density_floor"), -0.1), ["water.density_floor = -0.1", ">= 0.0"]),
     ("soil-permeability-negative", _set(("soil", "permeability"), -1e-3),
      ["soil.permeability = -0.001", "[m/s]", "> 0.0"]),
     ("soil-void-ratio-zero", _set(("soil", "void_ratio"), 0.0), ["soil.void_ratio = 0.0", "> 0.0 and <= 5.0"]),
@@ -154,11 +149,8 @@ def test_random_mutations_of_a_three_layer_scene_load_or_raise_config_error(muta
     """Any mutated sheet-pile-air document either loads (and round-trips) or raises ConfigError."""
     d = three_layers()
     for path, value in mutations:
-        node = d
         try:
-            for key in path[:-1]:
-                node = node[key]
-            node[path[-1]] = value
+            _get(d, path[:-1])[path[-1]] = value
         except (KeyError, IndexError, TypeError):
             continue  # an earlier mutation replaced a table on this path
     try:

@@ -134,7 +134,7 @@ class ModelBuilder:
                 out = ~self._inside(x, lo, hi, shape)
                 lay["x"][k], lay["v"][k], lay["rho"][k] = x[out], lay["v"][k][out], lay["rho"][k][out]
             if "lattice_keys" in lay:  # the carved points may be filled again by a later block of the layer
-                lay["lattice_keys"] = set(self._lattice_keys(np.concatenate(lay["x"])).tolist()) if lay["x"] else set()
+                lay["lattice_keys"] = self._lattice_keys(np.concatenate(lay["x"]))
 
     def add_block(self, layer: str, lo, hi, velocity=None, pressure: str = "hydrostatic", k0: float = 0.0,
                   top_pressure: float = 0.0, shape: str = "box"):
@@ -159,10 +159,9 @@ class ModelBuilder:
         # a lattice point on a face two blocks of the layer share belongs to the first of them
         # (the lattice box is closed): the layer's blocks tile space without doubled particles
         keys = self._lattice_keys(pos)
-        seen = lay.setdefault("lattice_keys", set())
-        fresh = np.array([k not in seen for k in keys.tolist()], bool) if seen else np.ones(len(pos), bool)
+        fresh = ~np.isin(keys, lay.get("lattice_keys", keys[:0]))
         pos = pos[fresh]
-        seen.update(keys[fresh].tolist())
+        lay["lattice_keys"] = np.concatenate([lay.get("lattice_keys", keys[:0]), keys[fresh]])
         vel = None if velocity is None else np.repeat(np.asarray(velocity, float)[None], len(pos), 0)
         depth_load = None
         if pressure == "hydrostatic" and np.any(self.gravity):

@@ -436,7 +436,8 @@ class Simulation:
         d = self.model.dim
         limits = dict(zip((lay.name for lay in self.solver.layers), self.solver.speed_limits()))
         for name, f in frame.layers.items():
-            for qty in ("stress", "plastic_strain", "position", "velocity", "pressure", "density"):
+            # the guard's order (solver.raise_instability): the most upstream quantity first
+            for qty in ("position", "stress", "plastic_strain", "density", "pressure", "velocity"):
                 if qty not in f:  # stress and plastic strain: soil only
                     continue
                 a = f[qty].reshape(len(f[qty]), -1)

@@ -260,16 +260,14 @@ class InstabilityError(RuntimeError):
         self.last_good = ""
 
 
-def raise_instability(model: Model, state: State, layers):
-    """Raise the InstabilityError for the layer(s) whose guard flag is set (``layers``: a name or
-    a list). A fault spreads to the neighbours in the step it appears, across layers too, so the
+def raise_instability(model: Model, state: State, names: list[str]):
+    """Raise the InstabilityError for the layers whose guard flag is set (``names``). A fault spreads to the neighbours in the step it appears, across layers too, so the
     particle named is the one whose most upstream quantity is non-finite, in the order position,
     stress, plastic_strain (soil), density, velocity, acceleration. A step drifts first, then
     updates density and stress from the velocities, then the accelerations, then kicks: a NaN
     velocity has moved its own particle (position) while it reached only the neighbours' density,
     stress and acceleration; a NaN stress or density reaches the neighbours' accelerations and
     velocities, not their positions. The other layers affected are listed."""
-    names = [layers] if isinstance(layers, str) else list(layers)
     t = state.time_host()
     order = ("position", "stress", "plastic_strain", "density", "velocity", "acceleration")
     found = {}  # layer -> {quantity: bad mask}
