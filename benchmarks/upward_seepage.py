@@ -23,6 +23,8 @@ def main(argv=None):
     ap.add_argument("--device", default="cuda:0")
     ap.add_argument("--dx", type=float, default=0.005)
     ap.add_argument("--ramp", type=float, default=2.0)
+    ap.add_argument("--frames", type=int, default=None, help="frames over the ramp (default: the scene's, 40; "
+                    "keep ramp/frames = 0.1 s when the ramp is longer)")
     ap.add_argument("--void-ratios", type=float, nargs="+", default=[0.9, 0.6])
     ap.add_argument("--out", default=None, help="folder for the per-void-ratio JSON series (default: none written)")
     ap.add_argument("--heave", type=float, default=5e-4, help="second criterion: onset when the column's top "
@@ -36,6 +38,8 @@ def main(argv=None):
         sc.solver.dx = args.dx
         sc.soil.void_ratio = e
         sc.solver.t_end = sc.reservoir.ramp_time = args.ramp
+        if args.frames is not None:
+            sc.output.frames = args.frames
         sc = rechecked(sc)  # --dx, --void-ratios, --ramp checked by name and range
         t0 = time.perf_counter()
         series = dict(t=[], i=[], sigma=[], heave=[], i_across=[])
