@@ -157,13 +157,15 @@ def still_water(device, quick):
                  in_box=acc["in_box"])]
 
 
-def still_coupled(device, quick):
+def still_coupled(device, quick, steps=None, gradient=None):
     """submerged-soil (0.1 m of sand under 0.1 m of water, both at rest, damped to 0.3 s) for 1e5
     steps: the pore pressure and the effective stress keep their profiles (VALIDATION case 7's
     errors at the start and the end), the kinetic energy of both layers stays bounded, the soil
     does not creep (largest displacement per frame), both layers stay in the box."""
     sc = warpsph.builtin_scene("submerged-soil")
-    steps = 10_000 if quick else 100_000
+    if gradient is not None:
+        sc.water.pore_pressure_gradient = gradient
+    steps = steps or (10_000 if quick else 100_000)
     sc.solver.max_steps = steps
     sc.solver.t_end = 10.0  # ~1.4e5 steps at the soil's acoustic dt (6.8e-5 s): max_steps ends it first
     frames = 100
@@ -184,7 +186,7 @@ def still_coupled(device, quick):
     ke, disp = np.array(acc["ke"]), np.array(acc["disp"])
     half = len(ke) // 2
     end = acc.get("err", {})
-    return [_row("still-coupled (submerged-soil)", sim, status, wall,
+    return [_row(f"still-coupled (submerged-soil, {sim.model.layers['water'].material.pore_pressure_gradient})", sim, status, wall,
                  pore_pressure_l2_start=err0["pore_pressure"], pore_pressure_l2_end=end.get("pore_pressure"),
                  sigma_eff_l2_start=err0["effective_stress"], sigma_eff_l2_end=end.get("effective_stress"),
                  ke_over_Mgh_first_half=float(ke[:half].max()), ke_over_Mgh_second_half=float(ke[half:].max()),
@@ -322,6 +324,9 @@ def main(argv=None):
     ap.add_argument("--cases", default=",".join(CASES), help=f"comma-separated among {', '.join(CASES)}")
     ap.add_argument("--quick", action="store_true", help="shorter, coarser cases (a CPU trial)")
     ap.add_argument("--fine", action="store_true", help="also the dam break at L/50")
+    ap.add_argument("--still-steps", type=int, default=None, help="still-coupled: steps (default 1e5, 1e4 quick)")
+    ap.add_argument("--gradient", default=None, choices=("symmetric", "difference", "consistent"),
+                    help="still-coupled: water.pore_pressure_gradient (default: the scene's, auto)")
     ap.add_argument("--json", default=None, help="write the rows as JSON here")
     ap.add_argument("--md", default=None, help="write a markdown table here")
     args = ap.parse_args(argv)
@@ -337,7 +342,7 @@ def main(argv=None):
         elif c == "still-water":
             rows += still_water(args.device, args.quick)
         elif c == "still-coupled":
-            rows += still_coupled(args.device, args.quick)
+            rows += still_coupled(args.device, args.quick, args.still_steps, args.gradient)
         elif c == "stiff-drag":
             rows += stiff_drag(args.device, args.quick)
         elif c == "cohesive-block":

@@ -30,12 +30,17 @@ def main(argv=None):
     ap.add_argument("--t-end", type=float, default=1.5)
     ap.add_argument("--former-forms", action="store_true", help="hydrostatic diffusion correction and symmetric "
                     "grad p (the scene's own choice); default: the seepage forms of a scene with soil ('auto')")
+    ap.add_argument("--gradient", default=None, choices=("difference", "consistent", "symmetric"),
+                    help="water.pore_pressure_gradient, with the renormalized diffusion correction (overrides "
+                    "--former-forms' choice of it)")
     args = ap.parse_args(argv)
     wp.config.log_level = wp.LOG_WARNING
     sc = warpsph.builtin_scene("upward-seepage")
     sc.soil.void_ratio = args.void_ratio
     if not args.former_forms:
         sc.water.diffusion_correction = sc.water.pore_pressure_gradient = "auto"
+    if args.gradient is not None:
+        sc.water.diffusion_correction, sc.water.pore_pressure_gradient = "renormalized", args.gradient
     res = sc.reservoir
     wu, wd = res.upstream[1] - res.upstream[0], res.downstream[1] - res.downstream[0]
     res.level_end = res.level - args.head / (1.0 + wd / wu)  # the downstream fall that makes H (mass kept)

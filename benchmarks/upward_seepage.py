@@ -25,6 +25,9 @@ def main(argv=None):
     ap.add_argument("--ramp", type=float, default=2.0)
     ap.add_argument("--frames", type=int, default=None, help="frames over the ramp (default: the scene's, 40; "
                     "keep ramp/frames = 0.1 s when the ramp is longer)")
+    ap.add_argument("--gradient", default=None, choices=("symmetric", "difference", "consistent"),
+                    help="water.pore_pressure_gradient (with the renormalized diffusion correction unless "
+                    "symmetric); default: the scene's own (symmetric, hydrostatic)")
     ap.add_argument("--void-ratios", type=float, nargs="+", default=[0.9, 0.6])
     ap.add_argument("--out", default=None, help="folder for the per-void-ratio JSON series (default: none written)")
     ap.add_argument("--heave", type=float, default=5e-4, help="second criterion: onset when the column's top "
@@ -40,6 +43,9 @@ def main(argv=None):
         sc.solver.t_end = sc.reservoir.ramp_time = args.ramp
         if args.frames is not None:
             sc.output.frames = args.frames
+        if args.gradient is not None:
+            sc.water.pore_pressure_gradient = args.gradient
+            sc.water.diffusion_correction = "hydrostatic" if args.gradient == "symmetric" else "renormalized"
         sc = rechecked(sc)  # --dx, --void-ratios, --ramp checked by name and range
         t0 = time.perf_counter()
         series = dict(t=[], i=[], sigma=[], heave=[], i_across=[])
@@ -69,6 +75,7 @@ def main(argv=None):
                          across_by_heave=i_across, i_c=i_c, status=status,
                          wall_s=time.perf_counter() - t0, series=series))
         if args.out:
+            os.makedirs(args.out, exist_ok=True)
             with open(os.path.join(args.out, f"upward_seepage_e{e:g}_dx{args.dx:g}.json"), "w") as fh:
                 json.dump(rows[-1], fh)
     print(json.dumps([{k: v for k, v in r.items() if k != "series"} for r in rows]))

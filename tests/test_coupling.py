@@ -25,7 +25,7 @@ def _momentum(model, state):
     return pw, ps, scale
 
 
-@pytest.mark.parametrize("grad_p", ["symmetric", "difference"])
+@pytest.mark.parametrize("grad_p", ["symmetric", "difference", "consistent"])
 def test_momentum_of_both_layers_is_conserved(device, grad_p):
     """A periodic box without gravity or walls: water streams through a free elastic
     soil band (so both the drag and the pore-pressure force at the band's faces act).
@@ -36,12 +36,17 @@ def test_momentum_of_both_layers_is_conserved(device, grad_p):
     of it passes to the soil). With the difference form of the pore-pressure gradient
     the soil takes back the change of the water's pressure force (spread by its solid
     fraction), so the same holds; without that reaction the total drifted by 1.4e-4 kg m/s
-    in the 200 steps, 230 x the bound."""
+    in the 200 steps, 230 x the bound. 'consistent' gives up that reaction on purpose: the
+    pair sum's -2 sum_a p_a V_a E_a (E_a = sum_b V_b grad_a W_ab), which is also what
+    sum_a V_a G^c_a leaves over, acts on neither layer, so the total drifts by that sum:
+    measured 3.5e-4 kg m/s (1.1e-3 of the momentum) in the 200 steps, from the pressure that
+    the drag builds at the band's faces; bound 3e-3, and it must be above round-off (else the
+    option would not be what it says)."""
     L, H, dx = 0.1, 0.08, 0.005
     b = ModelBuilder(2, dx, (0, 0), (L, H), gravity=(0.0, 0.0), periodic=[True, True])
     b.add_water(MaterialWater(sound_speed=10.0, density_diffusion=0.1, artificial_viscosity=0.05,
-                              pore_pressure_gradient=grad_p, diffusion_correction="renormalized"
-                              if grad_p == "difference" else "hydrostatic"))
+                              pore_pressure_gradient=grad_p, diffusion_correction="hydrostatic"
+                              if grad_p == "symmetric" else "renormalized"))
     b.add_soil(MaterialSoil(youngs_modulus=1e5, void_ratio=0.6, permeability=1e-3, law="elastic"))
     b.add_block("water", (0, 0), (L, H), pressure="zero", velocity=(0.05, 0.02))
     b.add_block("soil", (0, 0.02), (L, 0.05), pressure="zero")
@@ -54,6 +59,10 @@ def test_momentum_of_both_layers_is_conserved(device, grad_p):
         solver.step(state, state)
     pw, ps, _ = _momentum(model, state)
     assert ps[0] > 0.2 * pw0[0]  # the drag did work: momentum moved to the soil
+    if grad_p == "consistent":
+        drift = np.abs(pw + ps - pw0 - ps0).max() / scale.max()
+        assert 1e-5 < drift < 3e-3, drift
+        return
     np.testing.assert_allclose(pw + ps, pw0 + ps0, atol=2e-6 * scale.max())
 
 
@@ -207,6 +216,60 @@ def test_implicit_drag_is_backward_euler_across_the_soil_surface(law):
         beta_s = n**2 * 1000.0 * G / (sc.soil.permeability * rho_g * np.maximum(1.0 - n, 0.05))
     want = a[None, :] * ((1.0 + beta_s * dt) / (1.0 + (beta_w * w.drag_weight.numpy() + beta_s) * dt))[:, None]
     np.testing.assert_allclose(got[inner], want[inner], rtol=1e-5, atol=1e-7)
+
+
+def _soil_force_of_background_pressure(form, p_bg, seed=3):
+    """submerged-soil with its water particles jittered by up to 0.05 dx (so that
+    sum_b V_b grad W_ab != 0), the pore pressure set to rho_w g (0.2 - y) + p_bg, and one
+    evaluation of the forces: the soil's and the water's accelerations."""
+    sc = warpsph.builtin_scene("submerged-soil")
+    sc.water.pore_pressure_gradient = form
+    sim = Simulation(sc, "cpu", graph=False)
+    sim._one_step()
+    st, dx = sim.state, sc.solver.dx
+    w, s = st.layers["water"], st.layers["soil"]
+    rng = np.random.default_rng(seed)
+    x = w.particle_position.numpy()
+    x[:, :2] += rng.uniform(-0.05 * dx, 0.05 * dx, size=(len(x), 2))
+    w.particle_position.assign(x)
+    for lay in sim.solver.layers:
+        lay.build_grid(st)
+    for cpl in sim.solver.couplings:
+        cpl.porosity(st)
+    w.particle_pressure.assign((1000.0 * G * (0.2 - x[:, 1]) + p_bg).astype(np.float32))
+    w.particle_velocity.zero_()
+    s.particle_velocity.zero_()
+    sim.solver._forces(st, st.dt)
+    return s.particle_acceleration.numpy(), s.particle_position.numpy(), w.particle_acceleration.numpy(), x, sc
+
+
+@pytest.mark.parametrize("form", ["difference", "consistent"])
+def test_a_uniform_background_pressure_moves_no_soil(form):
+    """A pressure that is the same everywhere exerts no force in the continuum (grad(p +
+    p_bg) = grad p). On a disordered arrangement the pair sum sum_b V_b (p_a + p_b) grad W_ab
+    holds 2 p_a E_a, E_a = sum_b V_b grad_a W_ab != 0, a force proportional to the absolute
+    pressure. 'difference' takes it off the water and hands it to the soil (momentum exact);
+    'consistent' gives the soil the water's own consistent gradient, so 5 kPa of background
+    changes neither layer's acceleration inside the soil beyond float32 round-off (p 5e3 Pa x
+    6e-8 / dx x the sum's ~30 terms ~ 2e-4 of g; bound 1e-4 g, measured 7e-7 g for the soil,
+    3e-6 g for the water). 'difference' moves the interior soil's acceleration by up to 2.5 g
+    (median 0.95 g), and through the drag the water's by 0.22 g. At 0.2 dx of jitter the
+    moment matrix's support weight (det M < 0.9) blends the pair sum back in for both, so the
+    test keeps to 0.05 dx. THEORY section 10: this reaction lifted the upward-seepage column
+    at 0.73 i_c."""
+    p_bg = 5000.0
+    a0, xs, aw0, xw, sc = _soil_force_of_background_pressure(form, 0.0)
+    a1, _, aw1, _, _ = _soil_force_of_background_pressure(form, p_bg)
+    h = sc.solver.h_factor * sc.solver.dx
+    inner = (xs[:, 0] > 3 * h) & (xs[:, 0] < 0.1 - 3 * h) & (xs[:, 1] > 3 * h) & (xs[:, 1] < 0.1 - 3 * h)
+    assert inner.sum() > 50
+    shift = np.linalg.norm(a1 - a0, axis=1)[inner] / G
+    inner_w = (xw[:, 0] > 3 * h) & (xw[:, 0] < 0.1 - 3 * h) & (xw[:, 1] > 3 * h) & (xw[:, 1] < 0.1 - 3 * h)
+    shift_w = np.linalg.norm(aw1 - aw0, axis=1)[inner_w] / G
+    if form == "consistent":
+        assert shift.max() < 1e-4 and shift_w.max() < 1e-4, (shift.max(), shift_w.max())
+    else:  # the reaction of the dropped 2 p_a E_a: what the consistent option removes
+        assert np.median(shift) > 0.3, np.median(shift)
 
 
 def test_submerged_soil_at_rest(device):

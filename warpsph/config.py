@@ -96,9 +96,13 @@ class MaterialWater:
     pore_pressure_gradient: str = param("auto", doc="pressure gradient of pore water in soil: symmetric "
                                         "(the SPH pair sum) or difference (renormalised difference form, exact "
                                         "for a linear pressure on any particle arrangement; the soil takes its "
-                                        "reaction, so momentum is still conserved; docs/THEORY.md section 10); "
-                                        "auto: difference in a scene with soil, else symmetric",
-                                        choices=("auto", "symmetric", "difference"))
+                                        "reaction, so momentum is still conserved; docs/THEORY.md section 10), or "
+                                        "consistent (the same form on the water, and the soil's buoyancy from the "
+                                        "same consistent gradient: the pair sum's 2 p sum V grad W, a particle-"
+                                        "disorder force, acts on neither layer, and momentum is conserved only to "
+                                        "the gradient's truncation error); auto: difference in a scene with soil, "
+                                        "else symmetric",
+                                        choices=("auto", "symmetric", "difference", "consistent"))
 
     def resolved(self, with_soil: bool) -> "MaterialWater":
         """A copy with the 'auto' choices made: the seepage forms (renormalized diffusion
@@ -107,8 +111,8 @@ class MaterialWater:
         1e-2 and 1e-5: benchmarks/RESULTS.md), the plain WCSPH forms in free water (dam break,
         Poiseuille). 'difference' without soil is a ConfigError (it acts on pore water only;
         the scene check says the same for scene files)."""
-        if not with_soil and self.pore_pressure_gradient == "difference":
-            raise ConfigError("water.pore_pressure_gradient = 'difference': acts on pore water only, and the "
+        if not with_soil and self.pore_pressure_gradient in ("difference", "consistent"):
+            raise ConfigError(f"water.pore_pressure_gradient = {self.pore_pressure_gradient!r}: acts on pore water only, and the "
                               "model has no soil layer; use 'symmetric' or 'auto' (the default)")
         return dataclasses.replace(
             self,
@@ -388,7 +392,8 @@ class Scene:
         if self.air is not None and self.soil is not None and self.air.viscosity <= 0.0:
             raise ConfigError(f"air.viscosity = {self.air.viscosity}: must be > 0 [m^2/s] in a scene with soil "
                               "(the air's conductivity in the pores is k nu_w/nu_a)")
-        if self.water is not None and self.soil is None and self.water.pore_pressure_gradient == "difference":
+        if self.water is not None and self.soil is None and self.water.pore_pressure_gradient in ("difference",
+                                                                                             "consistent"):
             raise ConfigError(f"water.pore_pressure_gradient = {self.water.pore_pressure_gradient!r}: acts on pore "
                               "water only, and the scene has no [soil]; use 'symmetric' or 'auto' (the default)")
         for i, b in enumerate(self.block):

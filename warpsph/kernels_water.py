@@ -42,7 +42,7 @@ class WaterParams:
     h_factor: float  # h = h_factor (m/rho)^(1/d)
     h_max: float  # cap on h (grid radius / 2)
     variable_h: int  # 1: update h from mass and density
-    difference_form: int  # 1: pore water takes the difference form of grad p in soil (water_momentum)
+    difference_form: int  # pore water in soil: 0 symmetric, 1 difference, 2 consistent (water_momentum)
     rho_floor: float  # floor on the intrinsic density rho/n as a fraction of rho0 (0: none; air: none)
 
 
@@ -496,6 +496,12 @@ def water_momentum(
     takes back, spread over the soil around a by v_s W_as/(1 - n_a), so that momentum
     stays exact: pore_grad_out_a = G^p_a + rho_a D_a/(1 - n_a).
 
+    Option "consistent" (difference_form = 2): the water as above, but the soil's
+    buoyancy takes the same blend of gradients, pore_grad_out_a = G^p_a + s_a (G^c_a - G^p_a),
+    and D_a has no reaction. D_a is then -(2 n_a p_a/rho_a) E_a plus the difference of two
+    consistent gradient estimates: a particle-disorder force on neither layer. Momentum is
+    conserved to the truncation error of G^c (not to round-off).
+
     Wall neighbours use the ghost values
     (apparent pressure P_w = n_w p_w and density, mirrored velocity, porosity
     n_w, m_w = rho_w V_w). Pairs separated by a plate do not interact. In a
@@ -588,7 +594,10 @@ def water_momentum(
         wd = wp.min(1.0, DIFFERENCE_RAMP * (1.0 - ni)) * support_weight(mom, space.dim)
         delta = wd * ((-ni / rhoi) * gc - (ap + (pi / rhoi) * gn))
         a += delta
-        gp += delta * (rhoi / (1.0 - ni))
+        if wat.difference_form == 1:
+            gp += delta * (rhoi / (1.0 - ni))
+        else:  # consistent: the soil's buoyancy from the same gradient, no reaction of the dropped 2 p_a E_a
+            gp += wd * (gc - gp)
     acc_out[i] = a
     if coupled:
         pore_grad_out[i] = gp

@@ -125,7 +125,8 @@ class WaterLayerSolver(LayerSolver):
         p.h_factor = model.h_factor
         p.h_max = VARIABLE_H_LIMIT * h0
         p.variable_h = int(config.variable_h)
-        p.difference_form = int(getattr(mat, "pore_pressure_gradient", "symmetric") == "difference")
+        form = getattr(mat, "pore_pressure_gradient", "symmetric")  # the air has none
+        p.difference_form = {"difference": 1, "consistent": 2}.get(form, 0)
         p.rho_floor = float(getattr(mat, "density_floor", 0.0))  # the air has none
         self.params = p
 
