@@ -6,6 +6,8 @@
 #   OUT=... bash benchmarks/gpu_piping.sh converge  # graph probe, then holds at dx 2.5/1.25 mm and slow ramps, side by side
 #   OUT=... bash benchmarks/gpu_piping.sh graph     # graph probe, then warpsph piping at 1.3e5 particles alone (time to answer)
 #   OUT=... bash benchmarks/gpu_piping.sh ramps     # 0.04 and 0.02 m/s ramps at dx 5 / 2.5 mm for both sands, side by side
+#   OUT=... bash benchmarks/gpu_piping.sh consistent # the 'consistent' pore-pressure gradient against 'difference':
+#                                                   # critical heads by 0.02 m/s ramps, upward seepage at 4 and 8 s ramps
 #   OUT=... bash benchmarks/gpu_piping.sh air       # three phases: critical head with air by ramp against the saturated
 #                                                   # sand, holds at 2.5 mm, air-escape at dx 5 / 2.5 mm, upward 2.5 mm
 set -uo pipefail
@@ -99,6 +101,23 @@ case ${1:-sweep} in
     wait
     for f in "$OUT"/sweep/*.txt; do echo "$(basename "$f"): $(tail -n 1 "$f")"; done
     tar czf "$OUT/ramps.tgz" -C "$OUT" sweep && rm -rf "$OUT/sweep" ;;
+  consistent)
+    G=${RAMPGRAPH:---direct}
+    s() { local name=$1; shift; timeout "$T" python3 benchmarks/piping_sweep.py "$@" $G --json "$OUT/sweep/$name.json" > "$OUT/sweep/$name.txt" 2>&1 & }
+    python3 benchmarks/piping_sweep.py hold sheet-pile-loose --dx 0.005 --t-end 0.002 --frames 1 $G --json "$OUT/sweep/warm.json" > "$OUT/sweep/warm.txt" 2>&1
+    for g in consistent difference; do  # session 8's 0.020 m/s ramps (CPU: both +7.7 % with difference)
+      s slow_5mm_dense_$g ramp sheet-pile-dense --dx 0.005 --ramp-time 4 --frames 80 --h-start 0.22 --h-end 0.30 --stop 0.001 --gradient $g
+      s slow_5mm_loose_$g ramp sheet-pile-loose --dx 0.005 --ramp-time 3 --frames 60 --h-start 0.19 --h-end 0.25 --stop 0.001 --gradient $g
+      s slow_2p5mm_dense_$g ramp sheet-pile-dense --dx 0.0025 --ramp-time 4 --frames 80 --h-start 0.22 --h-end 0.30 --stop 0.001 --gradient $g
+      s slow_2p5mm_loose_$g ramp sheet-pile-loose --dx 0.0025 --ramp-time 3 --frames 60 --h-start 0.19 --h-end 0.25 --stop 0.001 --gradient $g
+    done
+    for r in 4 8; do for u in 0.005 0.0025; do
+      timeout "$T" python3 benchmarks/upward_seepage.py --device cuda:0 --dx $u --ramp $r --frames $(( r * 10 )) \
+        --gradient consistent --out "$OUT/sweep/up_${r}_$u" > "$OUT/sweep/upward_${r}_$u.txt" 2>&1 &
+    done; done
+    wait
+    for f in "$OUT"/sweep/*.txt; do echo "$(basename "$f"): $(tail -n 1 "$f")"; done
+    tar czf "$OUT/consistent.tgz" -C "$OUT" sweep && rm -rf "$OUT/sweep" ;;
   air)
     # three layers were never checked captured on a GPU: direct launches unless RAMPGRAPH=--graph
     G=${RAMPGRAPH:---direct}

@@ -48,6 +48,8 @@ def main(argv=None):
     ap.add_argument("--permeability", type=float, default=None, help="soil permeability k [m/s] (default: the scene's)")
     ap.add_argument("--former-forms", action="store_true",
                     help="hydrostatic diffusion correction and symmetric grad p in soil (the defaults before session 7)")
+    ap.add_argument("--gradient", default=None, choices=("symmetric", "difference", "consistent"),
+                    help="water.pore_pressure_gradient (default: the scene's, auto = difference with soil)")
     ap.add_argument("--graph", action="store_true", help="capture the step as a CUDA graph (warp >= 1.20)")
     ap.add_argument("--direct", action="store_true", help="launch every kernel directly (no graph)")
     ap.add_argument("--json", required=True)
@@ -65,6 +67,8 @@ def main(argv=None):
         sc.soil.permeability = args.permeability
     if args.former_forms:
         sc.water.diffusion_correction, sc.water.pore_pressure_gradient = "hydrostatic", "symmetric"
+    if args.gradient is not None:
+        sc.water.pore_pressure_gradient = args.gradient
     sc = rechecked(sc)  # the overrides checked by name and range
     check_lattice(sc)
     ref = reference_or_nan(sc)  # nan without scipy: pass --h-start/--h-end
@@ -82,7 +86,7 @@ def main(argv=None):
     t0 = time.perf_counter()
     sim = Simulation(sc, args.device, graph=True if args.graph else False if args.direct else None)
     n_part = sum(len(v["position"]) for v in sim.frame().layers.values())
-    rec = dict(mode=args.mode, scene=args.scene, former_forms=args.former_forms, dx=dx, permeability=sc.soil.permeability, reference=ref,
+    rec = dict(mode=args.mode, scene=args.scene, former_forms=args.former_forms, gradient=args.gradient, dx=dx, permeability=sc.soil.permeability, reference=ref,
                particles=n_part, device=args.device,
                gpu=wp.get_device(args.device).name, ramp_time=args.ramp_time if args.mode == "ramp" else 0.0,
                t=[], H=[], heave=[], dmax=[], dmax_at=[], base_stress=[], base_head=[], moved=[], wall=[], steps=[])
