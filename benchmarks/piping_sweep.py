@@ -49,7 +49,7 @@ def main(argv=None):
     ap.add_argument("--former-forms", action="store_true",
                     help="hydrostatic diffusion correction and symmetric grad p in soil (the defaults before session 7)")
     ap.add_argument("--gradient", default=None, choices=("symmetric", "difference", "consistent"),
-                    help="water.pore_pressure_gradient (default: the scene's, auto = difference with soil)")
+                    help="water.pore_pressure_gradient (default: the scene's, auto = consistent with soil)")
     ap.add_argument("--graph", action="store_true", help="capture the step as a CUDA graph (warp >= 1.20)")
     ap.add_argument("--direct", action="store_true", help="launch every kernel directly (no graph)")
     ap.add_argument("--json", required=True)

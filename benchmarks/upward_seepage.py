@@ -27,7 +27,7 @@ def main(argv=None):
                     "keep ramp/frames = 0.1 s when the ramp is longer)")
     ap.add_argument("--gradient", default=None, choices=("symmetric", "difference", "consistent"),
                     help="water.pore_pressure_gradient (with the renormalized diffusion correction unless "
-                    "symmetric); default: the scene's own (symmetric, hydrostatic)")
+                    "symmetric); default: the scene's own (auto: consistent, renormalized)")
     ap.add_argument("--void-ratios", type=float, nargs="+", default=[0.9, 0.6])
     ap.add_argument("--out", default=None, help="folder for the per-void-ratio JSON series (default: none written)")
     ap.add_argument("--heave", type=float, default=5e-4, help="second criterion: onset when the column's top "

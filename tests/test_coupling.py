@@ -121,7 +121,7 @@ def test_darcy_column_between_reservoirs(device, k):
 
 
 @pytest.mark.parametrize("scene, correction, grad_p", [
-    ("dam-break", "hydrostatic", "symmetric"), ("submerged-soil", "renormalized", "difference")])
+    ("dam-break", "hydrostatic", "symmetric"), ("submerged-soil", "renormalized", "consistent")])
 def test_seepage_forms_are_chosen_by_whether_the_scene_has_soil(scene, correction, grad_p):
     """water.diffusion_correction and water.pore_pressure_gradient default to 'auto': the
     seepage forms where water shares the domain with soil, the plain WCSPH forms without
@@ -277,12 +277,14 @@ def test_submerged_soil_at_rest(device):
     p = rho_w g (0.2 - y), and effective vertical stress sigma'_v = -gamma' (0.1 - y),
     gamma' = (G_s - 1)/(1 + e) gamma_w. Budget at H_w/dx = 40: the hydrostatic lattice
     error of the water layer alone (1 %, tests/test_water.py) for p, twice that for
-    sigma' (the soil's own geostatic error, tests/test_soil.py, on top): measured 0.17 %
-    and 1.32 % at t = 0.5 s (0.3 s damped, then free; 0.20 / 1.24 % with the former
-    hydrostatic / symmetric forms); bounds 1 % and 2 %. Largest displacement 28 um
-    (5.7 um with the former forms), bound 0.05 dx.
+    sigma' (the soil's own geostatic error, tests/test_soil.py, on top): measured 0.13 %
+    and 0.54 % at t = 0.5 s with the default consistent grad p (0.3 s damped, then free;
+    0.17 / 1.32 % with 'difference', whose reaction of the pair sum's 2 p E moves the soil;
+    0.20 / 1.24 % with the former hydrostatic / symmetric forms); bounds 1 % and 2 %.
+    Largest displacement 4.2 um (28 um with 'difference', 5.7 um with the former forms),
+    bound 0.05 dx.
     The soil surface, where n jumps from 0.375 to 1, has the same budget: mean p in
-    the 2 dx band below it within 1 % (measured -0.15 %; it was -3.1 % when the
+    the 2 dx band below it within 1 % (measured -0.34 %, -0.15 % with 'difference'; it was -3.1 % when the
     water's p grad n came from the soil kernel rather than from the water's own
     sampling of n, THEORY section 10)."""
     sc = warpsph.builtin_scene("submerged-soil")

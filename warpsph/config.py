@@ -94,31 +94,32 @@ class MaterialWater:
                                       "with soil, else hydrostatic",
                                       choices=("auto", "hydrostatic", "renormalized"))
     pore_pressure_gradient: str = param("auto", doc="pressure gradient of pore water in soil: symmetric "
-                                        "(the SPH pair sum) or difference (renormalised difference form, exact "
-                                        "for a linear pressure on any particle arrangement; the soil takes its "
-                                        "reaction, so momentum is still conserved; docs/THEORY.md section 10), or "
-                                        "consistent (the same form on the water, and the soil's buoyancy from the "
-                                        "same consistent gradient: the pair sum's 2 p sum V grad W, a particle-"
-                                        "disorder force, acts on neither layer, and momentum is conserved only to "
-                                        "the gradient's truncation error); auto: difference in a scene with soil, "
-                                        "else symmetric",
+                                        "(the SPH pair sum), difference (renormalised difference form on the "
+                                        "water, exact for a linear pressure on any particle arrangement; the soil "
+                                        "takes its reaction, so momentum is conserved to round-off), or consistent "
+                                        "(the same form on the water, and the soil's buoyancy from the same "
+                                        "gradient: the pair sum's 2 p sum V grad W, a particle-disorder force "
+                                        "proportional to the absolute pressure, acts on neither layer; momentum "
+                                        "is conserved to the gradient's truncation error; docs/THEORY.md section "
+                                        "10); auto: consistent in a scene with soil, else symmetric",
                                         choices=("auto", "symmetric", "difference", "consistent"))
 
     def resolved(self, with_soil: bool) -> "MaterialWater":
         """A copy with the 'auto' choices made: the seepage forms (renormalized diffusion
-        correction, difference form of the pore-pressure gradient) where the water shares
-        the domain with soil (the Darcy column within 5 % at k = 1e-3 and 1e-4 m/s, not yet at
-        1e-2 and 1e-5: benchmarks/RESULTS.md), the plain WCSPH forms in free water (dam break,
-        Poiseuille). 'difference' without soil is a ConfigError (it acts on pore water only;
-        the scene check says the same for scene files)."""
+        correction, consistent pore-pressure gradient) where the water shares the domain with
+        soil (the Darcy column within 5 % at k = 1e-3 and 1e-4 m/s, not yet at 1e-2 and 1e-5;
+        upward seepage within 5 % of i_c across the column for e = 0.6 and 0.9:
+        benchmarks/RESULTS.md), the plain WCSPH forms in free water (dam break, Poiseuille).
+        'difference' or 'consistent' without soil is a ConfigError (they act on pore water
+        only; the scene check says the same for scene files)."""
         if not with_soil and self.pore_pressure_gradient in ("difference", "consistent"):
-            raise ConfigError(f"water.pore_pressure_gradient = {self.pore_pressure_gradient!r}: acts on pore water only, and the "
-                              "model has no soil layer; use 'symmetric' or 'auto' (the default)")
+            raise ConfigError(f"water.pore_pressure_gradient = {self.pore_pressure_gradient!r}: acts on pore water "
+                              "only, and the model has no soil layer; use 'symmetric' or 'auto' (the default)")
         return dataclasses.replace(
             self,
             diffusion_correction=(("renormalized" if with_soil else "hydrostatic")
                                   if self.diffusion_correction == "auto" else self.diffusion_correction),
-            pore_pressure_gradient=(("difference" if with_soil else "symmetric")
+            pore_pressure_gradient=(("consistent" if with_soil else "symmetric")
                                     if self.pore_pressure_gradient == "auto" else self.pore_pressure_gradient))
 
 

@@ -18,7 +18,7 @@ wp.set_module_options({"enable_backward": False})
 
 
 DIFFERENCE_RAMP = wp.constant(200.0)
-"""With MaterialWater.pore_pressure_gradient = "difference", pore water takes the renormalised
+"""With MaterialWater.pore_pressure_gradient = "difference" or "consistent", pore water takes the renormalised
 difference form of the pressure gradient where its solid fraction 1 - n >= 1/DIFFERENCE_RAMP
 (0.5 %), blended linearly to the symmetric form of free water (water_momentum). With 20 (5 %)
 the symmetric sum's face error in the blend took 4.5 % of a Darcy column's head gradient at
