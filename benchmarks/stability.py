@@ -272,14 +272,17 @@ def sheet_pile(device, quick):
     start = sim.frame().layers
     side0 = {n: np.sign(start[n]["position"][:, 0] - xp) for n in start}
     prev = {n: start[n]["position"].copy() for n in start}
-    acc = dict(crossed=0, through=0, inside=set(), in_box=True, disp=0.0)
+    acc = dict(crossed=0, through=0, inside=set(), inside_at=[], in_box=True, disp=0.0)
 
     def each(fr):
         for name, f in fr.layers.items():
             x = f["position"]
             acc["in_box"] &= _in_box(x, (0.0, 0.0), (0.4, np.inf))
             above = x[:, 1] > tip
-            acc["inside"] |= {(name, int(i)) for i in f["id"][above & (np.abs(x[:, 0] - xp) < half)]}
+            ins = above & (np.abs(x[:, 0] - xp) < half)
+            acc["inside"] |= {(name, int(i)) for i in f["id"][ins]}
+            acc["inside_at"] += [(name, int(i), round(float(fr.time), 3), float(p[0]), float(p[1]))
+                                 for i, p in zip(f["id"][ins], x[ins])]
             crossed = above & (np.sign(x[:, 0] - xp) != side0[name])
             if name == "water":  # moved by the reservoirs onto the upstream surface
                 top = x[x[:, 0] < xp - half, 1].max()
@@ -300,6 +303,7 @@ def sheet_pile(device, quick):
     status, wall = _drive(sim, t_end, 20, each)
     return [_row("sheet-pile-dense H=0.22", sim, status, wall, through_pile=acc["through"],
                  on_other_side_above_tip_max=acc["crossed"], inside_pile=len(acc["inside"]),
+                 inside_pile_at=acc["inside_at"][:20], pile=(xp, half, tip),
                  in_box=acc["in_box"], soil_disp_max_m=acc["disp"], moved_kg=sim.mass_ledger()["water"]["in"])]
 
 
