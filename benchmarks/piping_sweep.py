@@ -23,7 +23,7 @@ import numpy as np
 import warp as wp
 
 import warpsph
-from warpsph.config import rechecked
+from warpsph.config import PORE_PRESSURE_GRADIENTS, rechecked
 from warpsph.piping import (PileGeometry, check_lattice, max_ramp_head, prism_base_head, prism_base_stress, prism_heave,
                             ramp_scene, reference_or_nan, with_head)
 from warpsph.reservoir import free_water_heads
@@ -48,7 +48,7 @@ def main(argv=None):
     ap.add_argument("--permeability", type=float, default=None, help="soil permeability k [m/s] (default: the scene's)")
     ap.add_argument("--former-forms", action="store_true",
                     help="hydrostatic diffusion correction and symmetric grad p in soil (the defaults before session 7)")
-    ap.add_argument("--gradient", default=None, choices=("symmetric", "difference", "consistent"),
+    ap.add_argument("--gradient", default=None, choices=PORE_PRESSURE_GRADIENTS,
                     help="water.pore_pressure_gradient (default: the scene's, auto = consistent with soil)")
     ap.add_argument("--graph", action="store_true", help="capture the step as a CUDA graph (warp >= 1.20)")
     ap.add_argument("--direct", action="store_true", help="launch every kernel directly (no graph)")

@@ -41,6 +41,7 @@ import warp as wp
 
 import warpsph
 from warpsph import analysis as A
+from warpsph.config import PORE_PRESSURE_GRADIENTS
 from warpsph.simulation import Simulation
 from warpsph.solver import InstabilityError
 
@@ -329,7 +330,7 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="shorter, coarser cases (a CPU trial)")
     ap.add_argument("--fine", action="store_true", help="also the dam break at L/50")
     ap.add_argument("--still-steps", type=int, default=None, help="still-coupled: steps (default 1e5, 1e4 quick)")
-    ap.add_argument("--gradient", default=None, choices=("symmetric", "difference", "consistent"),
+    ap.add_argument("--gradient", default=None, choices=PORE_PRESSURE_GRADIENTS,
                     help="still-coupled: water.pore_pressure_gradient (default: the scene's, auto)")
     ap.add_argument("--json", default=None, help="write the rows as JSON here")
     ap.add_argument("--md", default=None, help="write a markdown table here")

@@ -18,7 +18,7 @@ import numpy as np
 import warp as wp
 
 import warpsph
-from warpsph.config import rechecked
+from warpsph.config import PORE_PRESSURE_GRADIENTS, rechecked
 from warpsph.simulation import Simulation
 
 
@@ -29,16 +29,16 @@ def main(argv=None):
     ap.add_argument("--head", type=float, default=0.08, help="head difference H held after 0.5 s [m]")
     ap.add_argument("--t-end", type=float, default=1.5)
     ap.add_argument("--former-forms", action="store_true", help="hydrostatic diffusion correction and symmetric "
-                    "grad p (the scene's own choice); default: the seepage forms of a scene with soil ('auto')")
-    ap.add_argument("--gradient", default=None, choices=("difference", "consistent", "symmetric"),
+                    "grad p (the scene's choice until session 12); default: the scene's seepage forms ('auto')")
+    ap.add_argument("--gradient", default=None, choices=PORE_PRESSURE_GRADIENTS,
                     help="water.pore_pressure_gradient, with the renormalized diffusion correction (overrides "
                     "--former-forms' choice of it)")
     args = ap.parse_args(argv)
     wp.config.log_level = wp.LOG_WARNING
     sc = warpsph.builtin_scene("upward-seepage")
     sc.soil.void_ratio = args.void_ratio
-    if not args.former_forms:
-        sc.water.diffusion_correction = sc.water.pore_pressure_gradient = "auto"
+    if args.former_forms:
+        sc.water.diffusion_correction, sc.water.pore_pressure_gradient = "hydrostatic", "symmetric"
     if args.gradient is not None:
         sc.water.diffusion_correction, sc.water.pore_pressure_gradient = "renormalized", args.gradient
     res = sc.reservoir

@@ -13,7 +13,7 @@ import time
 import warp as wp
 
 import warpsph
-from warpsph.config import rechecked
+from warpsph.config import PORE_PRESSURE_GRADIENTS, rechecked
 from warpsph.piping import heave_onset_gradient, upward_seepage_onset
 from warpsph.solver import InstabilityError
 
@@ -25,7 +25,7 @@ def main(argv=None):
     ap.add_argument("--ramp", type=float, default=2.0)
     ap.add_argument("--frames", type=int, default=None, help="frames over the ramp (default: the scene's, 40; "
                     "keep ramp/frames = 0.1 s when the ramp is longer)")
-    ap.add_argument("--gradient", default=None, choices=("symmetric", "difference", "consistent"),
+    ap.add_argument("--gradient", default=None, choices=PORE_PRESSURE_GRADIENTS,
                     help="water.pore_pressure_gradient (with the renormalized diffusion correction unless "
                     "symmetric); default: the scene's own (auto: consistent, renormalized)")
     ap.add_argument("--void-ratios", type=float, nargs="+", default=[0.9, 0.6])

@@ -184,6 +184,8 @@ BAD = [
      ["water.pore_pressure_gradient", "'corrected'", "'symmetric', 'difference'"]),
     ("difference-without-soil", _set(("water", "pore_pressure_gradient"), "difference"),
      ["water.pore_pressure_gradient = 'difference'", "no [soil]", "'symmetric'"]),
+    ("consistent-without-soil", _set(("water", "pore_pressure_gradient"), "consistent"),
+     ["water.pore_pressure_gradient = 'consistent'", "no [soil]", "'symmetric'"]),
     ("bad-open-side", _set(("wall", 0, "open"), ["top"]), ["wall[0].open", "x-, x+, y-, y+, z-, z+"]),
     # vectors against dim
     ("gravity-3-in-2d", _set(("solver", "gravity"), [0.0, -9.81, 0.0]),

@@ -40,8 +40,9 @@ def test_momentum_of_both_layers_is_conserved(device, grad_p):
     pair sum's -2 sum_a p_a V_a E_a (E_a = sum_b V_b grad_a W_ab), which is also what
     sum_a V_a G^c_a leaves over, acts on neither layer, so the total drifts by that sum:
     measured 3.5e-4 kg m/s (1.1e-3 of the momentum) in the 200 steps, from the pressure that
-    the drag builds at the band's faces; bound 3e-3, and it must be above round-off (else the
-    option would not be what it says)."""
+    the drag builds at the band's faces. The bound 3e-3 is that measurement with a margin of 3
+    (not derived: the sum depends on the disorder the flow builds), and the drift must be above
+    50x the float32 round-off of the other two forms (else the option would not be what it says)."""
     L, H, dx = 0.1, 0.08, 0.005
     b = ModelBuilder(2, dx, (0, 0), (L, H), gravity=(0.0, 0.0), periodic=[True, True])
     b.add_water(MaterialWater(sound_speed=10.0, density_diffusion=0.1, artificial_viscosity=0.05,
@@ -137,13 +138,14 @@ def test_seepage_forms_are_chosen_by_whether_the_scene_has_soil(scene, correctio
     assert Simulation(sc, "cpu", graph=False).model.layers["water"].material.diffusion_correction == "hydrostatic"
 
 
-def test_difference_form_without_soil_is_refused_by_the_builder_too():
+@pytest.mark.parametrize("form", ["difference", "consistent"])
+def test_difference_form_without_soil_is_refused_by_the_builder_too(form):
     """The API path (ModelBuilder, no scene file) gives the scene check's error."""
     from warpsph.params import ConfigError
     b = ModelBuilder(2, 0.01, (0, 0), (0.1, 0.1), gravity=(0.0, -G))
-    b.add_water(MaterialWater(sound_speed=10.0, pore_pressure_gradient="difference"))
+    b.add_water(MaterialWater(sound_speed=10.0, pore_pressure_gradient=form))
     b.add_block("water", (0, 0), (0.1, 0.05))
-    with pytest.raises(ConfigError, match="pore_pressure_gradient = 'difference'.*no soil"):
+    with pytest.raises(ConfigError, match=f"pore_pressure_gradient = '{form}'.*no soil"):
         b.finalize("cpu")
 
 
@@ -250,9 +252,10 @@ def test_a_uniform_background_pressure_moves_no_soil(form):
     holds 2 p_a E_a, E_a = sum_b V_b grad_a W_ab != 0, a force proportional to the absolute
     pressure. 'difference' takes it off the water and hands it to the soil (momentum exact);
     'consistent' gives the soil the water's own consistent gradient, so 5 kPa of background
-    changes neither layer's acceleration inside the soil beyond float32 round-off (p 5e3 Pa x
-    6e-8 / dx x the sum's ~30 terms ~ 2e-4 of g; bound 1e-4 g, measured 7e-7 g for the soil,
-    3e-6 g for the water). 'difference' moves the interior soil's acceleration by up to 2.5 g
+    changes neither layer's acceleration inside the soil beyond float32 round-off: p 5e3 Pa x
+    6e-8 = 3e-4 Pa per term, over dx = 5 mm and ~30 terms (random signs) ~0.3 Pa/m against
+    rho_w g = 9.8e3 Pa/m, 3e-5 g on the water and ~1e-5 g on the soil (grad p / rho_g); bound
+    1e-4 g, measured 7e-7 g for the soil, 3e-6 g for the water. 'difference' moves the interior soil's acceleration by up to 2.5 g
     (median 0.95 g), and through the drag the water's by 0.22 g. At 0.2 dx of jitter the
     moment matrix's support weight (det M < 0.9) blends the pair sum back in for both, so the
     test keeps to 0.05 dx. THEORY section 10: this reaction lifted the upward-seepage column

@@ -72,6 +72,12 @@ class SolverConfig:
                                "model assumes Mach <= 0.1)", unit="m/s", ge=0.0)
 
 
+PORE_PRESSURE_GRADIENTS = ("symmetric", "difference", "consistent")
+"""water.pore_pressure_gradient's forms (docs/THEORY.md section 10), in the order of
+WaterParams.difference_form (0, 1, 2)."""
+PORE_WATER_ONLY = PORE_PRESSURE_GRADIENTS[1:]  # they act on pore water: a ConfigError without soil
+
+
 @dataclass(kw_only=True)
 class MaterialWater:
     """Weakly compressible water: Tait equation of state and Newtonian viscosity."""
@@ -102,7 +108,7 @@ class MaterialWater:
                                         "proportional to the absolute pressure, acts on neither layer; momentum "
                                         "is conserved to the gradient's truncation error; docs/THEORY.md section "
                                         "10); auto: consistent in a scene with soil, else symmetric",
-                                        choices=("auto", "symmetric", "difference", "consistent"))
+                                        choices=("auto",) + PORE_PRESSURE_GRADIENTS)
 
     def resolved(self, with_soil: bool) -> "MaterialWater":
         """A copy with the 'auto' choices made: the seepage forms (renormalized diffusion
@@ -112,7 +118,7 @@ class MaterialWater:
         benchmarks/RESULTS.md), the plain WCSPH forms in free water (dam break, Poiseuille).
         'difference' or 'consistent' without soil is a ConfigError (they act on pore water
         only; the scene check says the same for scene files)."""
-        if not with_soil and self.pore_pressure_gradient in ("difference", "consistent"):
+        if not with_soil and self.pore_pressure_gradient in PORE_WATER_ONLY:
             raise ConfigError(f"water.pore_pressure_gradient = {self.pore_pressure_gradient!r}: acts on pore water "
                               "only, and the model has no soil layer; use 'symmetric' or 'auto' (the default)")
         return dataclasses.replace(
@@ -393,8 +399,7 @@ class Scene:
         if self.air is not None and self.soil is not None and self.air.viscosity <= 0.0:
             raise ConfigError(f"air.viscosity = {self.air.viscosity}: must be > 0 [m^2/s] in a scene with soil "
                               "(the air's conductivity in the pores is k nu_w/nu_a)")
-        if self.water is not None and self.soil is None and self.water.pore_pressure_gradient in ("difference",
-                                                                                             "consistent"):
+        if self.water is not None and self.soil is None and self.water.pore_pressure_gradient in PORE_WATER_ONLY:
             raise ConfigError(f"water.pore_pressure_gradient = {self.water.pore_pressure_gradient!r}: acts on pore "
                               "water only, and the scene has no [soil]; use 'symmetric' or 'auto' (the default)")
         for i, b in enumerate(self.block):

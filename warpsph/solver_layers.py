@@ -14,7 +14,7 @@ from . import kernels_common as kc
 from . import kernels_soil as ks
 from . import kernels_water as kw
 from .builder import VARIABLE_H_LIMIT
-from .config import MaterialSoil, SolverConfig
+from .config import PORE_PRESSURE_GRADIENTS, MaterialSoil, SolverConfig
 from .kernels_constitutive import LAW_DRUCKER_PRAGER, LAW_ELASTIC, SoilLaw, drucker_prager_constants
 from .kernels_space import Walls
 from .model import PHASE_WATER, Model, State
@@ -126,7 +126,7 @@ class WaterLayerSolver(LayerSolver):
         p.h_max = VARIABLE_H_LIMIT * h0
         p.variable_h = int(config.variable_h)
         form = getattr(mat, "pore_pressure_gradient", "symmetric")  # the air has none
-        p.difference_form = {"difference": 1, "consistent": 2}.get(form, 0)
+        p.difference_form = PORE_PRESSURE_GRADIENTS.index(form)
         p.rho_floor = float(getattr(mat, "density_floor", 0.0))  # the air has none
         self.params = p
 
