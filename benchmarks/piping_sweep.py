@@ -5,7 +5,8 @@ run cut short keeps what it reached). Many of these run side by side on one GPU
     python benchmarks/piping_sweep.py ramp sheet-pile-loose --dx 0.005 --ramp-time 6 --json out.json
     python benchmarks/piping_sweep.py hold sheet-pile-dense --dx 0.0025 --t-end 3 --json out.json
 
-ramp: the head difference ramps from 0.6 to 1.4 x Terzaghi's reference (warpsph critical-head),
+ramp: the head difference ramps as `warpsph critical-head` does by default (from 0.9 to 1.4 x
+Terzaghi's reference at 0.020 m/s, warpsph.piping.ramp_plan; --h-start, --h-end, --rate or --ramp-time),
 stopping once the prism heave passes --stop (default 4 dx); hold: a constant head (--head, or
 the scene's own) for --t-end. Every frame records t, H, the prism heave, the largest soil
 displacement, the prism-base effective stress and pore head, the reservoirs' moved mass, the
@@ -24,7 +25,7 @@ import warp as wp
 
 import warpsph
 from warpsph.config import PORE_PRESSURE_GRADIENTS, rechecked
-from warpsph.piping import (PileGeometry, check_lattice, max_ramp_head, prism_base_head, prism_base_stress, prism_heave,
+from warpsph.piping import (PileGeometry, check_lattice, prism_base_head, prism_base_stress, prism_heave, ramp_plan,
                             ramp_scene, reference_or_nan, with_head)
 from warpsph.reservoir import free_water_heads
 from warpsph.simulation import Simulation
@@ -36,7 +37,8 @@ def main(argv=None):
     ap.add_argument("scene")
     ap.add_argument("--device", default="cuda:0")
     ap.add_argument("--dx", type=float, default=None, help="particle spacing [m] (default: the scene's)")
-    ap.add_argument("--ramp-time", type=float, default=6.0)
+    ap.add_argument("--ramp-time", type=float, default=None, help="ramp duration [s] (default: from --rate)")
+    ap.add_argument("--rate", type=float, default=None, help="dH/dt [m/s] (default 0.020)")
     ap.add_argument("--h-start", type=float, default=None)
     ap.add_argument("--h-end", type=float, default=None)
     ap.add_argument("--head", type=float, default=None, help="hold: head difference [m] (default: the scene's)")
@@ -73,12 +75,11 @@ def main(argv=None):
     check_lattice(sc)
     ref = reference_or_nan(sc)  # nan without scipy: pass --h-start/--h-end
     if args.mode == "ramp":
-        h0 = args.h_start or 0.6 * ref
-        h1 = args.h_end or min(1.4 * ref, 0.999 * max_ramp_head(sc, h0))
-        sc = ramp_scene(sc, h0, h1, args.ramp_time)
+        h0, h1, ramp_time = ramp_plan(sc, args.h_start, args.h_end, args.ramp_time, args.rate, reference=ref)
+        sc = ramp_scene(sc, h0, h1, ramp_time)
         stop = args.stop or 4.0 * dx
     else:
-        sc.solver.t_end = args.t_end
+        sc.solver.t_end, ramp_time = args.t_end, 0.0
         if args.head is not None:
             sc = with_head(sc, args.head)
         stop = math.inf
@@ -88,7 +89,7 @@ def main(argv=None):
     n_part = sum(len(v["position"]) for v in sim.frame().layers.values())
     rec = dict(mode=args.mode, scene=args.scene, former_forms=args.former_forms, gradient=args.gradient, dx=dx, permeability=sc.soil.permeability, reference=ref,
                particles=n_part, device=args.device,
-               gpu=wp.get_device(args.device).name, ramp_time=args.ramp_time if args.mode == "ramp" else 0.0,
+               gpu=wp.get_device(args.device).name, ramp_time=ramp_time,
                t=[], H=[], heave=[], dmax=[], dmax_at=[], base_stress=[], base_head=[], moved=[], wall=[], steps=[])
     for k in range(1, args.frames + 1):
         t = sc.solver.t_end * k / args.frames

@@ -80,6 +80,31 @@ def test_default_ramp_fits_the_reservoir():
         ramp_scene(sc, h0, 1.001 * hmax, 1.0)
 
 
+def test_default_ramp_runs_at_the_validated_rate():
+    """critical-head's default ramp: from 0.9 H_ref at 0.020 m/s for every scene (the rate whose
+    onsets benchmarks/RESULTS.md measured within 15 % of Terzaghi's for both sands; 0.04-0.048 m/s,
+    the former 4 s default, put the dense onset at +16.5 %). The end head is 1.4 H_ref or the
+    reservoir's cap; --ramp-time instead of --rate keeps the heads; both at once, or a rate <= 0,
+    is an error naming the flag."""
+    from warpsph.piping import max_ramp_head, ramp_plan
+
+    for name in ("sheet-pile-loose", "sheet-pile-dense"):
+        sc = warpsph.builtin_scene(name)
+        ref = reference_critical_head(sc)
+        h0, h1, t = ramp_plan(sc, reference=ref)
+        assert h0 == pytest.approx(0.9 * ref)
+        assert h1 == pytest.approx(min(1.4 * ref, 0.999 * max_ramp_head(sc, h0)))
+        assert (h1 - h0) / t == pytest.approx(0.020)
+        ramp_scene(sc, h0, h1, t)  # fits the tank
+        assert ramp_plan(sc, ramp_time=3.0, reference=ref) == pytest.approx((h0, h1, 3.0))
+        assert ramp_plan(sc, 0.19, 0.25, rate=0.01, reference=ref) == pytest.approx((0.19, 0.25, 6.0))
+    for kw, flag in ((dict(rate=0.0), "--rate = 0.0"), (dict(rate=0.02, ramp_time=3.0), "not both"),
+                     (dict(ramp_time=-1.0), "--ramp-time = -1.0"), (dict(h_start=0.3, h_end=0.2), "--h-start")):
+        with pytest.raises(ConfigError, match=flag):
+            ramp_plan(sc, reference=ref, **kw)
+    assert cli.main(["critical-head", "sheet-pile-loose", "--rate", "-1", "--quiet"]) == 2
+
+
 def test_pile_faces_must_lie_on_lattice_lines(capsys):
     """dx = 10 mm puts a particle column on the pile's downstream face (x = 0.205 m) in the
     built-in tanks: measured, that column is pushed off the face and reads as heave at any

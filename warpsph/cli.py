@@ -112,26 +112,22 @@ def _cmd_critical_head(args) -> int:
         scene.solver.dx = args.dx
     if args.threshold is not None and not args.threshold > 0:
         raise ConfigError(f"--threshold = {args.threshold}: must be > 0 [m]")
-    if args.frames is not None:
-        if args.frames < 1:
-            raise ConfigError(f"--frames = {args.frames}: must be >= 1")
-        scene.output.frames = args.frames
-    elif args.ramp_time > 0:
-        scene.output.frames = max(scene.output.frames, math.ceil(20 * args.ramp_time))
-    from .piping import critical_head, max_ramp_head, ramp_scene, reference_or_nan
+    from .piping import critical_head, ramp_plan, ramp_scene, reference_or_nan
 
     ref = reference_or_nan(scene)
     if math.isnan(ref) and (args.h_start is None or args.h_end is None):
         raise ConfigError("--h-start and --h-end are needed: scipy (for the Laplace reference that sets "
                           "their defaults) is not installed")
-    h0 = args.h_start if args.h_start is not None else 0.6 * ref
-    h1 = args.h_end
-    if h1 is None:  # 1.4 x the reference, or as far as the downstream reservoir allows
-        h1 = 1.4 * ref
-        if scene.reservoir is not None:
-            h1 = min(h1, 0.999 * max_ramp_head(scene, h0))
-    scene = ramp_scene(scene, h0, h1, args.ramp_time)
-    print(f"{scene.scene.name}: H ramps {h0:.4g} -> {h1:.4g} m over {args.ramp_time:g} s "
+    h0, h1, ramp_time = ramp_plan(scene, args.h_start, args.h_end, args.ramp_time, args.rate, reference=ref)
+    if args.frames is not None:
+        if args.frames < 1:
+            raise ConfigError(f"--frames = {args.frames}: must be >= 1")
+        scene.output.frames = args.frames
+    else:
+        scene.output.frames = max(scene.output.frames, math.ceil(20 * ramp_time))
+    scene = ramp_scene(scene, h0, h1, ramp_time)
+    print(f"{scene.scene.name}: H ramps {h0:.4g} -> {h1:.4g} m over {ramp_time:.4g} s "
+          f"({(h1 - h0) / ramp_time:.3g} m/s) "
           f"(Terzaghi reference {ref:.4g} m)", flush=True)
     import warp as wp
 
@@ -214,12 +210,13 @@ def build_parser() -> argparse.ArgumentParser:
                                    "downstream of the pile exceeds the threshold (warpsph.piping).")
     s.add_argument("scene", help="built-in scene name or path to a .toml scene file (with a [reservoir] ramp)")
     s.add_argument("--device", default="cpu", help="cpu (default), cuda or cuda:N")
-    s.add_argument("--h-start", type=float, default=None, help="head difference at t = 0 [m] (default 0.6 x the "
+    s.add_argument("--h-start", type=float, default=None, help="head difference at t = 0 [m] (default 0.9 x the "
                    "Terzaghi reference)")
     s.add_argument("--h-end", type=float, default=None, help="head difference at the ramp's end [m] (default 1.4 x, "
                    "or as far as the downstream reservoir's depth allows)")
-    s.add_argument("--ramp-time", type=float, default=4.0, help="ramp duration [s] (default 4: 0.04 m/s for the "
-                   "built-in scenes; faster ramps overshoot, benchmarks/RESULTS.md)")
+    s.add_argument("--rate", type=float, default=None, help="rate of the head difference [m/s] (default 0.020: "
+                   "faster ramps overshoot the onset, benchmarks/RESULTS.md); sets the ramp's duration")
+    s.add_argument("--ramp-time", type=float, default=None, help="ramp duration [s] instead of --rate")
     s.add_argument("--frames", type=int, default=None, help="checks of the heave along the ramp (default: 20 per "
                    "second of ramp, at least output.frames)")
     s.add_argument("--threshold", type=float, default=None, help="onset heave [m] (default: D/150, 0.5 mm for the "

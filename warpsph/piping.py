@@ -11,10 +11,11 @@ benchmarks/RESULTS.md). The critical head is the head difference H = h_u - h_d
 (free-water heads of the two reservoirs, warpsph.reservoir.free_water_heads) at the
 first frame past onset, read off a least-squares line through the heads measured at
 the frames up to it (the per-frame head scatters by a few mm with the reservoirs'
-sloshing). The onset lags the head by the time the heave takes to grow: ramps of
-0.04 m/s (4 s for the built-in scenes) put it at +6.6 % (loose) and +25.8 % (dense) of
-the reference at dx = 5 mm (benchmarks/RESULTS.md, session 4; before the pore-pressure
-fix of THEORY section 10: +3.1 / +4.4 %, and 0.08 m/s gave +14 / +21 %).
+sloshing). The onset lags the head by the time the heave takes to grow, so the ramp's rate
+matters: the default ramp (ramp_plan) runs from 0.9 H_ref at 0.020 m/s. Measured at dx = 5 mm
+with the default pore-pressure gradient ("consistent", benchmarks/RESULTS.md sessions 12-13):
+0.5 mm of heave at -0.8 % (loose) and +14.1 % (dense) of the reference; 0.040-0.048 m/s, the
+former 4 s default, put the dense onset at +16.5 % (session 8, "difference" gradient).
 """
 
 from __future__ import annotations
@@ -228,6 +229,40 @@ def max_ramp_head(scene, h_start: float) -> float:
     wu = res.upstream[1] - res.upstream[0]
     wd = res.downstream[1] - res.downstream[0]
     return h_start + (res.level - (geom.T + 3.0 * scene.solver.dx)) * (1.0 + wd / wu)
+
+
+RAMP_RATE = 0.020  # [m/s] critical-head's default rate of the head difference (module docstring)
+RAMP_START = 0.9  # critical-head's default start head, x the reference
+RAMP_END = 1.4  # critical-head's default end head, x the reference (capped by the downstream reservoir)
+
+
+def ramp_plan(scene, h_start: float | None = None, h_end: float | None = None, ramp_time: float | None = None,
+              rate: float | None = None, reference: float | None = None) -> tuple[float, float, float]:
+    """(h_start, h_end, ramp_time) of critical-head's ramp, each from its argument when given.
+
+    Defaults: h_start = RAMP_START x the reference, h_end = RAMP_END x it or, if lower, 0.999 x the
+    largest head the downstream reservoir allows (max_ramp_head); ramp_time = (h_end - h_start)/rate
+    with rate = RAMP_RATE, so the rate is the same for every scene (give ramp_time or rate, not both).
+    ``reference``: the Terzaghi critical head [m] (default: reference_critical_head, needs scipy).
+    """
+    if ramp_time is not None and rate is not None:
+        raise ConfigError(f"--ramp-time = {ramp_time} and --rate = {rate}: give one of them, not both")
+    if rate is not None and not (math.isfinite(rate) and rate > 0.0):
+        raise ConfigError(f"--rate = {rate}: must be > 0 [m/s]")
+    if ramp_time is not None and not (math.isfinite(ramp_time) and ramp_time > 0.0):
+        raise ConfigError(f"--ramp-time = {ramp_time}: must be > 0 [s]")
+    if h_start is None or h_end is None:
+        ref = reference_critical_head(scene) if reference is None else reference
+        h_start = RAMP_START * ref if h_start is None else h_start
+        if h_end is None:
+            h_end = RAMP_END * ref
+            if scene.reservoir is not None:
+                h_end = min(h_end, 0.999 * max_ramp_head(scene, h_start))
+    if not h_end > h_start > 0.0:
+        raise ConfigError(f"--h-start = {h_start}, --h-end = {h_end}: need 0 < h_start < h_end [m]")
+    if ramp_time is None:
+        ramp_time = (h_end - h_start) / (RAMP_RATE if rate is None else rate)
+    return float(h_start), float(h_end), float(ramp_time)
 
 
 def with_head(scene, head: float):
