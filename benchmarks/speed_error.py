@@ -1,0 +1,133 @@
+"""Speed against error (issue 6): error against wall time, log-log, from the JSON the validation
+scripts write, with the observed convergence order per case.
+
+    python benchmarks/speed_error.py results/h100_validation_water.json results/cpu_validation_water_s13.json \
+        [--png results/speed_error.png] [--md results/speed_error.md]
+
+Reads files written by benchmarks/validation.py and soil_validation.py ({"device": ..., "results":
+{case: [rows]}}) and coupling_validation.py ({"device": ..., "rows": [rows with "case"]}), ``wall_s`` per
+row (its Darcy rows vary k at one dx, not a resolution series, and are left out). Each case's error is the
+measure its row names (below, against the references of VALIDATION.md); the order is
+p = log(e_1/e_2)/log(N_2/N_1) between successive resolutions N (particles per length: ``n``, or
+1/dx), and the cost slope s = log(e_1/e_2)/log(w_1/w_2) (error against wall time: s = -p/(d+1)
+for an explicit 2-D scheme whose steps grow with N). Plots one panel per case, one line per file
+(device). Without matplotlib it prints the table only.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+#: case -> (error key in its rows, label); the first key a file's rows hold is used
+MEASURES = {
+    "poiseuille": ("l2_steady", "Poiseuille, steady u L2 / u_max"),
+    "hydrostatic": ("l2_pressure", "hydrostatic tank, p L2 (t = 2 s)"),
+    "geostatic": ("err_sigma_v", "geostatic column, sigma_v L2"),
+    "submerged-soil": ("pore_pressure", "submerged soil, pore pressure L2"),
+}
+
+
+def resolution(row: dict) -> float:
+    """Particles per unit length: ``n`` where the row has it, else 1/dx."""
+    if "n" in row:
+        return float(row["n"])
+    return 1.0 / float(row["dx"])
+
+
+def series(path: str) -> tuple[str, dict[str, list[tuple[float, float, float]]]]:
+    """(device, {case: [(resolution, wall_s, error), ...]}) of one JSON file; rows without the
+    case's error (a failed run) are skipped."""
+    with open(path) as fh:
+        data = json.load(fh)
+    by_case = dict(data.get("results", {}))
+    for r in data.get("rows", []):
+        by_case.setdefault(r.get("case"), []).append(r)
+    out = {}
+    for case, rows in by_case.items():
+        if case not in MEASURES:
+            continue
+        key = MEASURES[case][0]
+        pts = [(resolution(r), float(r["wall_s"]), float(r[key])) for r in rows
+               if key in r and "wall_s" in r and math.isfinite(float(r[key])) and float(r[key]) > 0.0]
+        if pts:
+            out[case] = sorted(pts)
+    return data.get("device", path), out
+
+
+def orders(pts: list[tuple[float, float, float]]) -> list[tuple[float, float]]:
+    """(order p, cost slope s) between successive points (the first has none)."""
+    res = []
+    for (n1, w1, e1), (n2, w2, e2) in zip(pts, pts[1:]):
+        p = math.log(e1 / e2) / math.log(n2 / n1)
+        s = math.log(e1 / e2) / math.log(w1 / w2) if w1 != w2 else math.nan
+        res.append((p, s))
+    return res
+
+
+def table(files: dict[str, dict]) -> str:
+    lines = ["| case | device | resolution | wall s | error | order | error ~ wall^s |", "|---|---|---|---|---|---|---|"]
+    for device, cases in files.items():
+        for case, pts in cases.items():
+            o = [(math.nan, math.nan)] + orders(pts)
+            for (n, w, e), (p, s) in zip(pts, o):
+                ps = "" if math.isnan(p) else f"{p:.2f}"
+                ss = "" if math.isnan(s) else f"{s:.2f}"
+                lines.append(f"| {case} | {device} | {n:g} | {w:.3g} | {e:.3g} | {ps} | {ss} |")
+    return "\n".join(lines)
+
+
+def plot(files: dict[str, dict], path: str) -> bool:
+    """One log-log panel per case; False (nothing written) without matplotlib."""
+    try:
+        import matplotlib  # noqa: PLC0415
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt  # noqa: PLC0415
+    except ImportError:
+        return False
+    cases = sorted({c for cases in files.values() for c in cases})
+    if not cases:
+        return False
+    fig, axes = plt.subplots(1, len(cases), figsize=(4.2 * len(cases), 3.6), squeeze=False)
+    for ax, case in zip(axes[0], cases):
+        for device, cs in files.items():
+            if case not in cs:
+                continue
+            pts = cs[case]
+            ax.loglog([w for _, w, _ in pts], [e for _, _, e in pts], "o-", label=device)
+            for (n, w, e) in pts:
+                ax.annotate(f"{n:g}", (w, e), textcoords="offset points", xytext=(3, 3), fontsize=7)
+        ax.set_title(MEASURES[case][1], fontsize=9)
+        ax.set_xlabel("wall time [s]")
+        ax.set_ylabel("error")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return True
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("json", nargs="+")
+    ap.add_argument("--png", default=None, help="write the plot here")
+    ap.add_argument("--md", default=None, help="write the table here")
+    args = ap.parse_args(argv)
+    files = {}
+    for path in args.json:
+        device, cases = series(path)
+        files.setdefault(device, {}).update(cases)
+    text = table(files)
+    if args.md:
+        with open(args.md, "w") as fh:
+            fh.write(text + "\n")
+    if args.png and not plot(files, args.png):
+        print("(no plot: matplotlib is not installed, or no case has an error series)")
+    print(text)
+
+
+if __name__ == "__main__":
+    main()

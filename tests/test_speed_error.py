@@ -1,0 +1,41 @@
+"""The speed-against-error report (benchmarks/speed_error.py, issue 6): the observed order and the
+cost slope it prints are those of the series it reads."""
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+
+BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
+
+
+@pytest.fixture(scope="module")
+def se():
+    spec = importlib.util.spec_from_file_location("speed_error", BENCH / "speed_error.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_order_and_cost_slope_of_a_power_law(se, tmp_path):
+    """e = 3 N^-2 with wall time w = N^3 (2-D, dt ~ dx): order 2 and error ~ wall^(-2/3) between
+    every pair; a failed row (no error) is skipped; the two file formats give the same series."""
+    rows = [dict(n=n, wall_s=float(n) ** 3, l2_steady=3.0 * n**-2.0) for n in (10, 20, 40)]
+    rows.append(dict(error="blew up"))
+    a = tmp_path / "a.json"
+    a.write_text(json.dumps({"device": "cardA", "results": {"poiseuille": rows}}))
+    b = tmp_path / "b.json"
+    b.write_text(json.dumps({"device": "cardB", "rows": [dict(case="submerged-soil", dx=1.0 / n, wall_s=float(n) ** 3,
+                                                                 pore_pressure=3.0 * n**-2.0) for n in (40, 10, 20)]}))
+    for path, case in ((a, "poiseuille"), (b, "submerged-soil")):
+        _, cases = se.series(str(path))
+        pts = cases[case]
+        assert [round(p[0]) for p in pts] == [10, 20, 40]  # sorted by resolution, the failed row gone
+        for p, s in se.orders(pts):
+            assert p == pytest.approx(2.0) and s == pytest.approx(-2.0 / 3.0)
+    text = se.table({"cardA": se.series(str(a))[1]})
+    assert "| poiseuille | cardA | 20 | 8e+03 | 0.0075 | 2.00 | -0.67 |" in text
+    se.main([str(a), str(b), "--md", str(tmp_path / "t.md"), "--png", str(tmp_path / "p.png")])
+    assert (tmp_path / "t.md").read_text().count("\n") == 2 + 6
+    assert (tmp_path / "p.png").stat().st_size > 1000  # matplotlib is a core dependency
