@@ -26,6 +26,16 @@ _env = os.environ.get("WARPSPH_TEST_DEVICES")
 DEVICES = _env.split(",") if _env else ["cpu"] + (["cuda:0"] if wp.is_cuda_available() else [])
 
 
+def load_script(path: Path):
+    """Import a script of benchmarks/ or examples/ (not a package) as a module."""
+    import importlib.util  # noqa: PLC0415
+
+    spec = importlib.util.spec_from_file_location(path.stem, path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
 @pytest.fixture(params=DEVICES)
 def device(request):
     """A Warp device name: "cpu", and "cuda:0" where CUDA is available."""

@@ -1,19 +1,16 @@
 """Every example runs as a script for a few frames on the CPU, writes its files, stays finite."""
 
-import importlib.util
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import load_script
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
 def _load(name):
-    spec = importlib.util.spec_from_file_location(name, EXAMPLES / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script(EXAMPLES / f"{name}.py")
 
 
 @pytest.mark.parametrize("name,extra", [("dam_break", ["--t-end", "0.01"]), ("sheet_pile_tank", []),

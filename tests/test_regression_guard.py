@@ -1,21 +1,18 @@
 """The throughput no-regression guard (benchmarks/regression.py, issue 6): each new figure is
 compared with the last one recorded for the same case, card and size, and no other."""
 
-import importlib.util
 import json
 from pathlib import Path
 
 import pytest
+from conftest import load_script
 
 BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
 
 
 @pytest.fixture(scope="module")
 def reg():
-    spec = importlib.util.spec_from_file_location("regression", BENCH / "regression.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script(BENCH / "regression.py")
 
 
 def row(n, ms, device="NVIDIA H100 80GB HBM3"):

@@ -1,21 +1,18 @@
 """The speed-against-error report (benchmarks/speed_error.py, issue 6): the observed order and the
 cost slope it prints are those of the series it reads."""
 
-import importlib.util
 import json
 from pathlib import Path
 
 import pytest
+from conftest import load_script
 
 BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
 
 
 @pytest.fixture(scope="module")
 def se():
-    spec = importlib.util.spec_from_file_location("speed_error", BENCH / "speed_error.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script(BENCH / "speed_error.py")
 
 
 def test_order_and_cost_slope_of_a_power_law(se, tmp_path):
