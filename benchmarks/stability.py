@@ -273,7 +273,7 @@ def sheet_pile(device, quick):
     start = sim.frame().layers
     side0 = {n: np.sign(start[n]["position"][:, 0] - xp) for n in start}
     prev = {n: start[n]["position"].copy() for n in start}
-    acc = dict(crossed=0, through=0, inside=set(), inside_at=[], in_box=True, disp=0.0)
+    acc = dict(crossed=0, through=0, through_at=[], inside=set(), inside_at=[], in_box=True, disp=0.0)
 
     def each(fr):
         for name, f in fr.layers.items():
@@ -297,12 +297,16 @@ def sheet_pile(device, quick):
             w = np.where(cut, np.abs(a) / np.maximum(np.abs(a) + np.abs(b), 1e-30), 0.0)
             y_cut = x0[:, 1] + w * (x[:, 1] - x0[:, 1])
             jump = np.linalg.norm(x - x0, axis=1) > 5 * sc.solver.dx  # a reservoir transfer, not a flow
-            acc["through"] += int((cut & (y_cut > tip) & ~jump).sum())
+            thru = cut & (y_cut > tip) & ~jump
+            acc["through"] += int(thru.sum())
+            acc["through_at"] += [(name, int(i), round(float(fr.time), 3), float(yc - tip))
+                                  for i, yc in zip(f["id"][thru], y_cut[thru])]  # height of the cut above the tip
             prev[name] = x.copy()
         acc["disp"] = max(acc["disp"], float(np.linalg.norm(fr.layers["soil"]["displacement"], axis=1).max()))
 
     status, wall = _drive(sim, t_end, 20, each)
     return [_row("sheet-pile-dense H=0.22", sim, status, wall, through_pile=acc["through"],
+                 through_pile_at=acc["through_at"][:20],
                  on_other_side_above_tip_max=acc["crossed"], inside_pile=len(acc["inside"]),
                  inside_pile_at=acc["inside_at"][:20], pile=(xp, half, tip),
                  in_box=acc["in_box"], soil_disp_max_m=acc["disp"], moved_kg=sim.mass_ledger()["water"]["in"])]
