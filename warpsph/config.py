@@ -109,6 +109,10 @@ class MaterialWater:
                                         "is conserved to the gradient's truncation error; docs/THEORY.md section "
                                         "10); auto: consistent in a scene with soil, else symmetric",
                                         choices=("auto",) + PORE_PRESSURE_GRADIENTS)
+    pore_shifting: float = param(0.0, doc="particle shifting of pore water, coefficient A of dr = -A h |v| dt "
+                                 "grad C (0 = off; 2 is Xu et al.'s): keeps the arrangement of water that "
+                                 "flows through soil regular (docs/THEORY.md section 10, 'Pore-water "
+                                 "shifting'); experimental", ge=0.0, le=10.0)
 
     def resolved(self, with_soil: bool) -> "MaterialWater":
         """A copy with the 'auto' choices made: the seepage forms (renormalized diffusion
@@ -402,6 +406,9 @@ class Scene:
         if self.water is not None and self.soil is None and self.water.pore_pressure_gradient in PORE_WATER_ONLY:
             raise ConfigError(f"water.pore_pressure_gradient = {self.water.pore_pressure_gradient!r}: acts on pore "
                               "water only, and the scene has no [soil]; use 'symmetric' or 'auto' (the default)")
+        if self.water is not None and self.soil is None and self.water.pore_shifting > 0.0:
+            raise ConfigError(f"water.pore_shifting = {self.water.pore_shifting}: shifts pore water only, and the "
+                              "scene has no [soil]; use 0 (the default)")
         for i, b in enumerate(self.block):
             if b.layer == "soil" and (b.top_pressure or b.carve):
                 raise ConfigError(f"block[{i}]: top_pressure and carve are for water and air blocks")

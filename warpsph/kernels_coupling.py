@@ -31,8 +31,9 @@ from __future__ import annotations
 
 import warp as wp
 
-from .kernels_space import (Plates, Space, Walls, image_shift, image_valid, plate_blocks, plate_ghost_seen,
-                            plate_side_sees, walls_near)
+from .kernels_space import (Plates, Space, Walls, image_shift, image_valid, pair_in_reach, plate_blocks,
+                            plate_ghost_seen, plate_side_sees, wall_in_reach, walls_near, wrap_periodic)
+from .kernels_water import plate_crossed_normal
 from .smoothing import cubic_f, cubic_w
 
 wp.set_module_options({"enable_backward": False})
@@ -350,3 +351,70 @@ def scale_by_porosity(n: wp.array(dtype=float), mass: wp.array(dtype=float), rho
     i = wp.tid()
     mass[i] = mass[i] * n[i]
     rho[i] = rho[i] * n[i]
+
+
+@wp.kernel
+def pore_water_shift(
+    space: Space,
+    plates: Plates,
+    walls: Walls,
+    grid: wp.uint64,
+    coef: float,
+    dx: float,
+    dt_arr: wp.array(dtype=wp.float32),
+    x: wp.array(dtype=wp.vec3),
+    v: wp.array(dtype=wp.vec3),
+    rho: wp.array(dtype=float),
+    h: wp.array(dtype=float),
+    mass: wp.array(dtype=float),
+    poro: wp.array(dtype=float),
+    shift_out: wp.array(dtype=wp.vec3),
+):
+    """Particle shift of pore water (water.pore_shifting = A > 0; docs/THEORY.md section 10,
+    "Pore-water shifting"): dr_a = -A h_a |v_a| dt grad C_a, grad C_a = sum_b V_b grad_a W_ab over
+    water and wall ghosts (Xu, Stansby & Laurence 2009, J. Comput. Phys. 228, 6703; Lind et al.
+    2012, J. Comput. Phys. 231, 1499), for water in soil (n_a < 0.99) only, at most 0.02 dx a
+    step. grad C vanishes on a regular arrangement with a full support (ghosts fill it at walls),
+    and the shift with |v|: water at rest is not moved."""
+    i = wp.tid()
+    shift_out[i] = wp.vec3(0.0)
+    if poro[i] > 0.99:
+        return
+    xi = x[i]
+    hi = h[i]
+    gc = wp.vec3(0.0)
+    for img in range(space.image_count):
+        sh = image_shift(space, xi, img)
+        if not image_valid(sh):
+            continue
+        q = xi + sh
+        for j in wp.hash_grid_query(grid, q, space.radius):
+            d = q - x[j]
+            r2 = wp.dot(d, d)
+            hab = 0.5 * (hi + h[j])
+            if j == i or not pair_in_reach(plates, q, x[j], r2, hab):
+                continue
+            gc += (mass[j] / rho[j]) * cubic_f(wp.sqrt(r2), hab, space.norm, space.dim) * d
+        if walls_near(walls, q):
+            for w in wp.hash_grid_query(walls.grid, q, space.radius):
+                d = q - walls.position[w]
+                r2 = wp.dot(d, d)
+                if not wall_in_reach(plates, walls.side[w], xi, walls.position[w], r2, hi):
+                    continue
+                gc += walls.volume * cubic_f(wp.sqrt(r2), hi, space.norm, space.dim) * d
+    dr = (-coef * hi * wp.length(v[i]) * float(dt_arr[0])) * gc
+    lr = wp.length(dr)
+    if lr > 0.02 * dx:
+        dr = dr * (0.02 * dx / lr)
+    shift_out[i] = dr
+
+
+@wp.kernel
+def apply_shift(space: Space, guards: Plates, shift: wp.array(dtype=wp.vec3), x: wp.array(dtype=wp.vec3)):
+    """x_a += dr_a, unless the move crosses a wall face (the drift's guard)."""
+    i = wp.tid()
+    xn = x[i] + shift[i]
+    if guards.count > 0:
+        if wp.length_sq(plate_crossed_normal(guards, x[i], xn)) > 0.0:
+            return
+    x[i] = wrap_periodic(space, xn)

@@ -68,6 +68,7 @@ class Solver:
         self._zero_dt = wp.zeros(1, dtype=wp.float32, device=dev)
         self.couplings = []  # one per pore fluid: water first, then air
         self._fluids = [lay for lay in self.layers if lay.layer.phase != PHASE_SOIL]
+        self._shifted = [lay for lay in self.layers if getattr(lay, "shift_coef", 0.0) > 0.0]
         self.interface = None
         phase = lambda ph: [lay for lay in self.layers if lay.layer.phase == ph]
         waters, soils, airs = phase(PHASE_WATER), phase(PHASE_SOIL), phase(PHASE_AIR)
@@ -112,6 +113,9 @@ class Solver:
     def _evaluate(self, so: State, dt: wp.array):
         """The passes at the new positions x^(n+1), velocities v^(n+1/2)."""
         for lay in self.layers:  # neighbour grids at x^(n+1)
+            lay.build_grid(so)
+        for lay in self._shifted:  # pore-water shifting (off by default), then the grids again
+            lay.shift(so, dt)
             lay.build_grid(so)
         for cpl in self.couplings:  # porosity at the fluid particles from the soil
             cpl.porosity(so)

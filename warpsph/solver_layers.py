@@ -11,13 +11,14 @@ import numpy as np
 import warp as wp
 
 from . import kernels_common as kc
+from . import kernels_coupling as kcp
 from . import kernels_soil as ks
 from . import kernels_water as kw
 from .builder import VARIABLE_H_LIMIT
 from .config import PORE_PRESSURE_GRADIENTS, MaterialSoil, SolverConfig
 from .kernels_constitutive import LAW_DRUCKER_PRAGER, LAW_ELASTIC, SoilLaw, drucker_prager_constants
 from .kernels_space import Walls
-from .model import PHASE_WATER, Model, State
+from .model import PHASE_SOIL, PHASE_WATER, Model, State
 from .neighbors import GridDescriptorGuard
 from .smoothing import cubic_w_np
 
@@ -129,6 +130,23 @@ class WaterLayerSolver(LayerSolver):
         p.difference_form = PORE_PRESSURE_GRADIENTS.index(form)
         p.rho_floor = float(getattr(mat, "density_floor", 0.0))  # the air has none
         self.params = p
+        with_soil = any(lm.phase == PHASE_SOIL for lm in model.layers.values())
+        self.shift_coef = float(getattr(mat, "pore_shifting", 0.0)) if with_soil else 0.0
+        self._shift = wp.zeros(self.layer.count, dtype=wp.vec3, device=model.device) if self.shift_coef > 0 else None
+
+    def shift(self, so: State, dt: wp.array):
+        """Pore-water shifting (water.pore_shifting > 0): the shifts from the positions the grid was
+        just built at, then applied (two passes, so no particle reads a moved neighbour)."""
+        if self._shift is None:
+            return
+        b, m = so.layers[self.name], self.model
+        wp.launch(kcp.pore_water_shift, dim=self.layer.count, device=m.device,
+                  inputs=[m.space, self.plates, self.walls(b), self.grid.id, self.shift_coef, m.dx, dt,
+                          b.particle_position, b.particle_velocity, b.particle_density, b.particle_h,
+                          b.particle_mass, b.particle_porosity],
+                  outputs=[self._shift])
+        wp.launch(kcp.apply_shift, dim=self.layer.count, device=m.device,
+                  inputs=[m.space, self.guards, self._shift], outputs=[b.particle_position])
 
     def time_step_limits(self) -> list[float]:
         mat = self.layer.material

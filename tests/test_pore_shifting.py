@@ -1,0 +1,68 @@
+"""Pore-water shifting (water.pore_shifting, docs/THEORY.md section 10): the shift
+dr = -A h |v| dt grad C restores a regular arrangement of pore water that flows through soil,
+leaves an ordered flow and the Darcy flux alone, and is refused without soil."""
+
+import numpy as np
+import pytest
+
+import warpsph
+from warpsph.config import rechecked
+from warpsph.params import ConfigError
+from warpsph.simulation import Simulation
+from warpsph.smoothing import cubic_f_np
+
+L = np.array([0.1, 0.06])  # the darcy-column box, periodic both ways
+
+
+def _grad_c(x, vol, h):
+    """|grad C_a| = |sum_b V_b grad_a W_ab| per particle (periodic images by nearest distance)."""
+    d = x[:, None, :2] - x[None, :, :2]
+    d -= np.round(d / L) * L
+    f = cubic_f_np(np.linalg.norm(d, axis=2), h, 2)
+    np.fill_diagonal(f, 0.0)
+    return np.linalg.norm(np.einsum("ij,j,ijk->ik", f, vol, d), axis=1)
+
+
+def _run(shifting, jitter, t_end=0.03):
+    """darcy-column (rigid sand e = 0.6, body force i = 1, k = 1e-2: pore speed 2.7 cm/s)."""
+    sc = warpsph.builtin_scene("darcy-column")
+    sc.soil.permeability, sc.water.pore_shifting = 1e-2, shifting
+    sim = Simulation(rechecked(sc), "cpu")
+    w = sim.state.layers["water"]
+    x = w.particle_position.numpy()
+    x[:, :2] += np.random.default_rng(1).uniform(-jitter, jitter, (len(x), 2)) * sc.solver.dx
+    w.particle_position.assign(x)
+    sim.advance_to(t_end)
+    f = sim.frame().layers["water"]
+    h = sc.solver.h_factor * sc.solver.dx
+    disorder = float(np.mean(_grad_c(f["position"], f["mass"] / f["density"], h)) * h)
+    flux = float(np.mean(f["porosity"] * f["velocity"][:, 0])) / (sc.soil.permeability * 1.0)
+    return disorder, flux, f["position"]
+
+
+def test_shifting_orders_flowing_pore_water_and_keeps_the_darcy_flux():
+    """A pore-water lattice jittered by +-0.15 dx keeps its disorder while it flows (h |grad C| 0.100 at
+    t = 0 and at 0.03 s, 300 steps; measured); with A = 10 it falls to 0.016 (measured), bound 0.3 of the
+    unshifted. The Darcy flux q = k i is unchanged: within 1 % of k i with and without (measured 1.000
+    and 1.001). On the regular lattice (grad C = 0 in a full support) the shift moves nothing: positions
+    agree with the unshifted run to 1e-4 dx."""
+    d0, q0, _ = _run(0.0, 0.15)
+    d1, q1, _ = _run(10.0, 0.15)
+    assert d0 > 0.08  # the disorder stays without shifting
+    assert d1 < 0.3 * d0, (d1, d0)
+    assert abs(q0 - 1.0) < 0.01 and abs(q1 - 1.0) < 0.01, (q0, q1)
+    _, _, xa = _run(0.0, 0.0, 0.01)
+    _, _, xb = _run(10.0, 0.0, 0.01)
+    dxy = xa[:, :2] - xb[:, :2]
+    dxy -= np.round(dxy / L) * L
+    assert np.abs(dxy).max() < 1e-4 * 0.005
+
+
+def test_shifting_needs_soil():
+    sc = warpsph.builtin_scene("hydrostatic")
+    sc.water.pore_shifting = 2.0
+    with pytest.raises(ConfigError, match="water.pore_shifting = 2.0"):
+        rechecked(sc)
+    sc.water.pore_shifting = -1.0
+    with pytest.raises(ConfigError, match="pore_shifting"):
+        rechecked(sc)
