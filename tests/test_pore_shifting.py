@@ -36,8 +36,8 @@ def _run(shifting, jitter, t_end=0.03):
     f = sim.frame().layers["water"]
     h = sc.solver.h_factor * sc.solver.dx
     disorder = float(np.mean(_grad_c(f["position"], f["mass"] / f["density"], h)) * h)
-    flux = float(np.mean(f["porosity"] * f["velocity"][:, 0])) / (sc.soil.permeability * 1.0)
-    return disorder, flux, f["position"]
+    flux = float(np.mean(f["porosity"] * f["velocity"][:, 0])) / sc.soil.permeability  # q / (k i), i = 1
+    return disorder, flux, f["position"], sc.solver.dx
 
 
 def test_shifting_orders_flowing_pore_water_and_keeps_the_darcy_flux():
@@ -46,23 +46,33 @@ def test_shifting_orders_flowing_pore_water_and_keeps_the_darcy_flux():
     unshifted. The Darcy flux q = k i is unchanged: within 1 % of k i with and without (measured 1.000
     and 1.001). On the regular lattice (grad C = 0 in a full support) the shift moves nothing: positions
     agree with the unshifted run to 1e-4 dx."""
-    d0, q0, _ = _run(0.0, 0.15)
-    d1, q1, _ = _run(10.0, 0.15)
+    d0, q0, _, _ = _run(0.0, 0.15)
+    d1, q1, _, _ = _run(10.0, 0.15)
     assert d0 > 0.08  # the disorder stays without shifting
     assert d1 < 0.3 * d0, (d1, d0)
     assert abs(q0 - 1.0) < 0.01 and abs(q1 - 1.0) < 0.01, (q0, q1)
-    _, _, xa = _run(0.0, 0.0, 0.01)
-    _, _, xb = _run(10.0, 0.0, 0.01)
+    _, _, xa, dx = _run(0.0, 0.0, 0.01)
+    _, _, xb, _ = _run(10.0, 0.0, 0.01)
     dxy = xa[:, :2] - xb[:, :2]
     dxy -= np.round(dxy / L) * L
-    assert np.abs(dxy).max() < 1e-4 * 0.005
+    assert np.abs(dxy).max() < 1e-4 * dx
 
 
 def test_shifting_needs_soil():
+    """Refused without soil, by the scene check and on the API path (ModelBuilder) alike; a
+    negative coefficient names the field and its range."""
+    from warpsph.builder import ModelBuilder
+    from warpsph.config import MaterialWater
+
     sc = warpsph.builtin_scene("hydrostatic")
     sc.water.pore_shifting = 2.0
-    with pytest.raises(ConfigError, match="water.pore_shifting = 2.0"):
+    with pytest.raises(ConfigError, match="water.pore_shifting = 2.0.*no \\[soil\\]"):
         rechecked(sc)
+    b = ModelBuilder(2, 0.01, (0, 0), (0.1, 0.1), gravity=(0.0, -9.81))
+    b.add_water(MaterialWater(sound_speed=10.0, pore_shifting=2.0))
+    b.add_block("water", (0, 0), (0.1, 0.05))
+    with pytest.raises(ConfigError, match="water.pore_shifting = 2.0.*no soil"):
+        b.finalize("cpu")
     sc.water.pore_shifting = -1.0
-    with pytest.raises(ConfigError, match="pore_shifting"):
+    with pytest.raises(ConfigError, match="pore_shifting.*-1"):
         rechecked(sc)

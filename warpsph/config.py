@@ -120,11 +120,14 @@ class MaterialWater:
         soil (the Darcy column within 5 % at k = 1e-3 and 1e-4 m/s, not yet at 1e-2 and 1e-5;
         upward seepage within 5 % of i_c across the column for e = 0.6 and 0.9:
         benchmarks/RESULTS.md), the plain WCSPH forms in free water (dam break, Poiseuille).
-        'difference' or 'consistent' without soil is a ConfigError (they act on pore water
-        only; the scene check says the same for scene files)."""
+        'difference' or 'consistent', or pore_shifting > 0, without soil is a ConfigError (they
+        act on pore water only; the scene check says the same for scene files)."""
         if not with_soil and self.pore_pressure_gradient in PORE_WATER_ONLY:
             raise ConfigError(f"water.pore_pressure_gradient = {self.pore_pressure_gradient!r}: acts on pore water "
                               "only, and the model has no soil layer; use 'symmetric' or 'auto' (the default)")
+        if not with_soil and self.pore_shifting > 0.0:
+            raise ConfigError(f"water.pore_shifting = {self.pore_shifting}: shifts pore water only, and the model "
+                              "has no soil layer; use 0 (the default)")
         return dataclasses.replace(
             self,
             diffusion_correction=(("renormalized" if with_soil else "hydrostatic")
