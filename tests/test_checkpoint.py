@@ -151,17 +151,17 @@ def test_resume_equals_uninterrupted_for_every_layer_set(tmp_path, name, dx, t_e
 
 
 def test_resume_mid_frame_drops_later_frames(tmp_path, monkeypatch):
-    """submerged-soil with 16-step batches (3 per frame) and a checkpoint after every batch; its
-    damping ends once the soil's largest speed, having risen above 1.5e-4 m/s, falls below it. The
+    """submerged-soil with 8-step batches (6 per frame) and a checkpoint after every batch; its
+    damping ends once the soil's largest speed, having risen above 1.70e-4 m/s, falls below it. The
     run goes on to its end; then the last checkpoint before the switch, inside frame 3 with the
     switch armed, is put back and resumed: the frames written after it are dropped and written
     again (5 frames, not 7), and all equal the uninterrupted run's (a lost 'armed' would leave
     the damping on)."""
-    monkeypatch.setattr(simulation, "BATCH_MAX", 16)
+    monkeypatch.setattr(simulation, "BATCH_MAX", 8)
 
     def scene():
-        sc = _scene("submerged-soil", 0.01, 4, damping_time=0.0, damping_until_speed=1.5e-4)
-        # the plain WCSPH forms, whose soil speed rises above 1.5e-4 m/s and falls below it inside
+        sc = _scene("submerged-soil", 0.01, 4, damping_time=0.0, damping_until_speed=1.70e-4)
+        # the plain WCSPH forms, whose soil speed rises above 1.70e-4 m/s (by 3.4 ms; 1.68e-4 at its first batch end) and falls below it inside
         # frame 3 (with the seepage forms it stays at ~2.3e-4 m/s to 0.01 s); this tests the restart
         sc.water.diffusion_correction, sc.water.pore_pressure_gradient = "hydrostatic", "symmetric"
         return sc
@@ -175,7 +175,7 @@ def test_resume_mid_frame_drops_later_frames(tmp_path, monkeypatch):
         write(sim, path, point)
         soil = sim.solver.layers[1]
         if getattr(soil, "damping_armed", False) and not getattr(soil, "damping_ended", False):
-            shutil.copy(path, saved)  # the last one before the switch: inside frame 3 (t = 0.0068 s)
+            shutil.copy(path, saved)  # the last one before the switch: inside frame 3 (5.46 ms; the batch ends read 1.72e-4 there, 1.62e-4 at 5.91 ms)
 
     monkeypatch.setattr(ckp, "write_checkpoint", keep_one)
     Simulation(scene(), "cpu").run(out_dir=b, progress=False)

@@ -76,7 +76,8 @@ SUFFIX = ".ckpt.h5"
 LAST_GOOD = ".last_good" + SUFFIX
 """File name ending of the last good state an instability left: ``<scene>.last_good.ckpt.h5``."""
 
-FORMAT, VERSION = "warpsph-checkpoint", 2  # 2: water pore_grad (scratch) replaced porosity_grad
+FORMAT, VERSION = "warpsph-checkpoint", 3  # 2: water pore_grad (scratch) replaced porosity_grad;
+# 3: particle_position_residual (the compensated drift)
 
 
 @dataclass

@@ -88,11 +88,20 @@ def water_kick_drift(
     x: wp.array(dtype=wp.vec3),
     v: wp.array(dtype=wp.vec3),
     acc: wp.array(dtype=wp.vec3),
+    res: wp.array(dtype=wp.vec3),
     x_out: wp.array(dtype=wp.vec3),
     v_out: wp.array(dtype=wp.vec3),
+    res_out: wp.array(dtype=wp.vec3),
 ):
     """Half kick and drift of velocity Verlet:
     v^(n+1/2) = v^n + dt/2 a^n,  x^(n+1) = x^n + dt v^(n+1/2).
+
+    The drift is summed with compensation (Kahan 1965; Dekker's 1971 Fast2Sum):
+    d = dt v^(n+1/2) + r^n, x^(n+1) = fl(x^n + d), r^(n+1) = d - (x^(n+1) - x^n),
+    where x^(n+1) - x^n is exact in float32 (|d| << |x|). Without it a move below
+    half an ulp of the position is lost every step: at y = 0.2 m (ulp 1.5e-8 m) and
+    dt = 2.5e-5 s, every speed below 3e-4 m/s, which freezes creeping soil
+    (docs/THEORY.md §2, "Positions in float32").
 
     A move that would cross a wall face (a box side, a polyline segment or a
     plate's mid-surface) is cancelled and the velocity reflected across it: a
@@ -102,14 +111,18 @@ def water_kick_drift(
     i = wp.tid()
     dt = float(dt_arr[0])
     vh = v[i] + (0.5 * dt) * acc[i]
-    xn = x[i] + dt * vh
+    d = dt * vh + res[i]
+    xn = x[i] + d
+    r = d - (xn - x[i])
     if guards.count > 0:
         n = plate_crossed_normal(guards, x[i], xn)
         if wp.length_sq(n) > 0.0:
             xn = x[i]
             vh = vh - (2.0 * wp.dot(vh, n)) * n
+            r = wp.vec3(0.0)
     x_out[i] = wrap_periodic(space, xn)
     v_out[i] = vh
+    res_out[i] = r
 
 
 @wp.func

@@ -125,6 +125,7 @@ class LayerState:
 
     particle_position: wp.array
     particle_velocity: wp.array
+    particle_position_residual: wp.array  # the drift's sub-ulp remainder (kernels_water.water_kick_drift) [m]
     particle_density: wp.array
     particle_pressure: wp.array
     particle_acceleration: wp.array  # dv/dt at the current state
@@ -167,6 +168,7 @@ class LayerState:
         return LayerState(
             particle_position=wp.array(lm.initial_position, dtype=wp.vec3, device=device),
             particle_velocity=wp.array(lm.initial_velocity, dtype=wp.vec3, device=device),
+            particle_position_residual=wp.zeros(n, dtype=wp.vec3, device=device),
             particle_density=wp.array(lm.initial_density, dtype=float, device=device),
             particle_pressure=wp.zeros(n, dtype=float, device=device),
             particle_acceleration=wp.zeros(n, dtype=wp.vec3, device=device),

@@ -399,7 +399,9 @@ class Simulation:
                 fields["stress"] = sig.reshape(len(sig), 9)
                 fields["pressure"] = -np.trace(sig, axis1=1, axis2=2) / 3.0  # mean stress, compression > 0
                 fields["plastic_strain"] = ls.particle_plastic_strain.numpy()[order]
-                fields["displacement"] = fields["position"] - ls.particle_initial_position.numpy()[order]
+                # x - x0 plus the drift's sub-ulp remainder (kernels_water.water_kick_drift)
+                fields["displacement"] = (fields["position"] - ls.particle_initial_position.numpy()[order]
+                                          + ls.particle_position_residual.numpy()[order])
             if self.solver.coupling is not None and ls.particle_porosity is not None:
                 # water in soil: pressure is the pore pressure, density the apparent n rho_w
                 n = ls.particle_porosity.numpy()[order]

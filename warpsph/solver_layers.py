@@ -68,8 +68,8 @@ class LayerSolver:
         m = self.model
         wp.launch(kw.water_kick_drift, dim=self.layer.count, device=m.device,
                   inputs=[m.space, self.guards, si.dt, a.particle_position, a.particle_velocity,
-                          a.particle_acceleration],
-                  outputs=[b.particle_position, b.particle_velocity])
+                          a.particle_acceleration, a.particle_position_residual],
+                  outputs=[b.particle_position, b.particle_velocity, b.particle_position_residual])
 
     def build_grid(self, so: State):
         self.grid.build(so.layers[self.name].particle_position, self.model.space.radius)
@@ -285,6 +285,7 @@ class SoilLayerSolver(LayerSolver):
             a, b = si.layers[self.name], so.layers[self.name]
             wp.copy(b.particle_position, a.particle_position)
             wp.copy(b.particle_velocity, a.particle_velocity)
+            wp.copy(b.particle_position_residual, a.particle_position_residual)
 
     def kick(self, so: State, stats: wp.array, dt: wp.array):
         if not self.rigid:
