@@ -101,7 +101,7 @@ def water_kick_drift(
     where x^(n+1) - x^n is exact in float32 (|d| << |x|). Without it a move below
     half an ulp of the position is lost every step: at y = 0.2 m (ulp 1.5e-8 m) and
     dt = 2.5e-5 s, every speed below 3e-4 m/s, which freezes creeping soil
-    (docs/THEORY.md §2, "Positions in float32").
+    (docs/THEORY.md §6, "Positions in float32").
 
     A move that would cross a wall face (a box side, a polyline segment or a
     plate's mid-surface) is cancelled and the velocity reflected across it: a
