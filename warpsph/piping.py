@@ -13,8 +13,8 @@ first frame past onset, read off a least-squares line through the heads measured
 the frames up to it (the per-frame head scatters by a few mm with the reservoirs'
 sloshing). The onset lags the head by the time the heave takes to grow, so the ramp's rate
 matters: the default ramp (ramp_plan) runs from 0.9 H_ref at 0.020 m/s. Measured at dx = 5 mm
-with the default pore-pressure gradient ("consistent", benchmarks/RESULTS.md sessions 12-13):
-0.5 mm of heave at -0.8 % (loose) and +14.1 % (dense) of the reference; 0.040-0.048 m/s, the
+with the default pore-pressure gradient ("consistent") and the compensated drift (benchmarks/RESULTS.md
+sessions 14-15): 0.5 mm of heave at +0.0 % (loose) and +12.7 % (dense) of the reference; 0.040-0.048 m/s, the
 former 4 s default, put the dense onset at +16.5 % (session 8, "difference" gradient).
 """
 
