@@ -1,6 +1,6 @@
 """Column collapse (VALIDATION.md case 6) over time: run-out, height, and the failure line by three rules.
 
-    python benchmarks/collapse_deposit.py [--dx 0.005] [--device cpu] [--alpha A] [--stress-diffusion Z] [--slip S]
+    python benchmarks/collapse_deposit.py [--dx 0.005] [--device cpu] [--alpha A] [--stress-diffusion Z]
 
 At each sample: run-out (from the back wall) and height of the deposit, the largest speed, and the
 failure line (angle from horizontal, x where it meets the top; `analysis.failure_line`) read from the
@@ -20,6 +20,7 @@ import warp as wp
 
 import warpsph
 from warpsph import analysis as A
+from warpsph.config import ConfigError, rechecked
 from warpsph.simulation import Simulation
 
 
@@ -30,7 +31,6 @@ def main(argv=None):
     ap.add_argument("--times", type=float, nargs="+", default=[0.03, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0])
     ap.add_argument("--alpha", type=float, help="soil.artificial_viscosity (default: the scene's, 0.1)")
     ap.add_argument("--stress-diffusion", type=float, help="soil.stress_diffusion (default: the scene's, 0.1)")
-    ap.add_argument("--slip", choices=["no-slip", "free-slip"], help="the box's slip (default: the scene's, no-slip)")
     args = ap.parse_args(argv)
     wp.config.quiet = True
     sc = warpsph.builtin_scene("column-collapse")
@@ -39,8 +39,10 @@ def main(argv=None):
         sc.soil.artificial_viscosity = args.alpha
     if args.stress_diffusion is not None:
         sc.soil.stress_diffusion = args.stress_diffusion
-    if args.slip is not None:
-        sc.wall[0].slip = args.slip
+    try:
+        sc = rechecked(sc)  # the overrides checked by name and range
+    except ConfigError as e:
+        ap.error(str(e))
     sim = Simulation(sc, args.device)
     t0 = time.perf_counter()
     for t in args.times:
