@@ -35,7 +35,7 @@ def main(argv=None):
     ap.add_argument("--t-end", type=float, default=1.2)
     ap.add_argument("--frames", type=int, default=12)
     ap.add_argument("--json", default=None)
-    ap.add_argument("--pore-shifting", type=float, default=0.0, help="water.pore_shifting A (0 = off)")
+    ap.add_argument("--pore-shifting", type=float, default=None, help="water.pore_shifting A (0 = off; default: the scene's; unset: 2 with soil)")
     ap.add_argument("--ramp-time", type=float, default=None, help="reservoir.ramp_time [s] (default: the scene's 0.2)")
     ap.add_argument("--former-forms", action="store_true",
                     help="hydrostatic diffusion correction and symmetric grad p in soil (the defaults before session 7)")
@@ -50,7 +50,8 @@ def main(argv=None):
             sc.reservoir.ramp_time = args.ramp_time
         if args.former_forms:
             sc.water.diffusion_correction, sc.water.pore_pressure_gradient = "hydrostatic", "symmetric"
-        sc.water.pore_shifting = args.pore_shifting
+        if args.pore_shifting is not None:
+            sc.water.pore_shifting = args.pore_shifting
         sc = rechecked(sc)  # e.g. a negative --k: an error naming soil.permeability and its range
         sim = Simulation(sc, args.device)
         t0 = time.perf_counter()
@@ -67,7 +68,7 @@ def main(argv=None):
                   flush=True)
         last = series[-max(1, args.frames // 4):]  # the last quarter: steady
         ratio = float(np.mean([m["q"] / m["q_ref"] for m in last]))
-        rows.append(dict(k=k, former_forms=args.former_forms, ramp_time=sc.reservoir.ramp_time, pore_shifting=args.pore_shifting, dt=sc.solver.dt, steps=int(sim.state.step), wall_s=time.perf_counter() - t0,
+        rows.append(dict(k=k, former_forms=args.former_forms, ramp_time=sc.reservoir.ramp_time, pore_shifting=sim.model.layers['water'].material.pore_shifting, dt=sc.solver.dt, steps=int(sim.state.step), wall_s=time.perf_counter() - t0,
                          ratio=ratio, series=series))
         print(f"k {k:g}: q / (k dh/L) = {ratio:.4f} over the last quarter ({sim.state.step} steps of "
               f"{sc.solver.dt:g} s, {rows[-1]['wall_s']:.0f} s)", flush=True)

@@ -52,7 +52,7 @@ def main(argv=None):
                     help="hydrostatic diffusion correction and symmetric grad p in soil (the defaults before session 7)")
     ap.add_argument("--gradient", default=None, choices=PORE_PRESSURE_GRADIENTS,
                     help="water.pore_pressure_gradient (default: the scene's, auto = consistent with soil)")
-    ap.add_argument("--pore-shifting", type=float, default=None, help="water.pore_shifting A (default: the scene's, 0)")
+    ap.add_argument("--pore-shifting", type=float, default=None, help="water.pore_shifting A (default: the scene's; unset: 2 with soil)")
     ap.add_argument("--graph", action="store_true", help="capture the step as a CUDA graph (warp >= 1.20)")
     ap.add_argument("--direct", action="store_true", help="launch every kernel directly (no graph)")
     ap.add_argument("--json", required=True)
@@ -90,7 +90,7 @@ def main(argv=None):
     t0 = time.perf_counter()
     sim = Simulation(sc, args.device, graph=True if args.graph else False if args.direct else None)
     n_part = sum(len(v["position"]) for v in sim.frame().layers.values())
-    rec = dict(mode=args.mode, scene=args.scene, former_forms=args.former_forms, gradient=args.gradient, pore_shifting=sc.water.pore_shifting, dx=dx, permeability=sc.soil.permeability, reference=ref,
+    rec = dict(mode=args.mode, scene=args.scene, former_forms=args.former_forms, gradient=args.gradient, pore_shifting=sim.model.layers['water'].material.pore_shifting, dx=dx, permeability=sc.soil.permeability, reference=ref,
                particles=n_part, device=args.device,
                gpu=wp.get_device(args.device).name, ramp_time=ramp_time,
                t=[], H=[], heave=[], dmax=[], dmax_at=[], base_stress=[], base_head=[], moved=[], wall=[], steps=[])

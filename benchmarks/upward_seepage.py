@@ -28,7 +28,7 @@ def main(argv=None):
     ap.add_argument("--gradient", default=None, choices=PORE_PRESSURE_GRADIENTS,
                     help="water.pore_pressure_gradient (with the renormalized diffusion correction unless "
                     "symmetric); default: the scene's own (auto: consistent, renormalized)")
-    ap.add_argument("--pore-shifting", type=float, default=None, help="water.pore_shifting A (default: the scene's, 0)")
+    ap.add_argument("--pore-shifting", type=float, default=None, help="water.pore_shifting A (default: the scene's; unset: 2 with soil)")
     ap.add_argument("--void-ratios", type=float, nargs="+", default=[0.9, 0.6])
     ap.add_argument("--out", default=None, help="folder for the per-void-ratio JSON series (default: none written)")
     ap.add_argument("--heave", type=float, default=5e-4, help="second criterion: onset when the column's top "
@@ -74,7 +74,7 @@ def main(argv=None):
         print(f"e {e}: heave > {args.heave * 1e3:g} mm at t = {tc:.3f} s, "
               f"i = {i_heave:.4g} in the pore water, {i_across:.4g} across the column (fitted; i_c = {i_c:.4g}, "
               f"errors {i_heave / i_c - 1:+.1%}, {i_across / i_c - 1:+.1%})", flush=True)
-        rows.append(dict(e=e, dx=args.dx, ramp=args.ramp, pore_shifting=sc.water.pore_shifting, onset=onset, onset_by_heave=i_heave,
+        rows.append(dict(e=e, dx=args.dx, ramp=args.ramp, pore_shifting=sc.water.resolved(True).pore_shifting, onset=onset, onset_by_heave=i_heave,
                          across_by_heave=i_across, i_c=i_c, status=status,
                          wall_s=time.perf_counter() - t0, series=series))
         if args.out:

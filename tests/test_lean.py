@@ -51,10 +51,11 @@ def test_a_scene_builds_and_launches_only_its_layers(scene, layers, modules):
     if "water" not in layers:  # a soil scene runs no water pass, only the shared kick kernels
         assert {k for mod, k in count if mod == "kernels_water"} <= SHARED, dict(count)
     # one launch per pass and layer (6: kick+drift, rate, density, wall ghosts, momentum, kick), one
-    # time update, the 5 coupling passes (water and soil) and the water's density-gradient pass (the
-    # renormalized diffusion correction, its default with soil), or the 4 interface passes (water and
+    # time update, the 5 coupling passes (water and soil), the water's density-gradient pass (the
+    # renormalized diffusion correction, its default with soil) and the 2 pore-water shifting passes
+    # (shift, apply: on by default with soil and no air), or the 4 interface passes (water and
     # air: rate and force, each way): the step's launch count is fixed by its layers
-    extra = {frozenset({"water", "soil"}): 6, frozenset({"water", "air"}): 4}.get(frozenset(layers), 0)
+    extra = {frozenset({"water", "soil"}): 8, frozenset({"water", "air"}): 4}.get(frozenset(layers), 0)
     expected = 6 * len(layers) + 1 + extra
     assert sum(count.values()) == expected, dict(count)
 
@@ -63,9 +64,11 @@ def test_three_layers_launch_each_coupling_once_per_fluid():
     """air-escape (water and air in rigid soil): the 6 passes of each fluid, the time update, the
     water's density-gradient pass, the rigid soil's 3 coupling passes once per pore fluid (wall and
     fluid porosity, the fluid's drag; a rigid skeleton has no stress, momentum or kick pass, and takes
-    no drag or buoyancy) and the 4 interface passes: 12 + 1 + 1 + 6 + 4 = 24 launches."""
+    no drag or buoyancy) and the 4 interface passes: 12 + 1 + 1 + 6 + 4 = 24 launches (no pore-water
+    shifting: off by default where air shares the pores)."""
     sim, count = _launches_per_step("air-escape")
     assert set(sim.state.layers) == {"water", "air", "soil"}
     assert {mod for mod, _ in count} == {"kernels_water", "kernels_coupling", "kernels_interface", "kernels_common"}
     assert count[("kernels_coupling", "water_drag")] == 2 and count[("kernels_interface", "interface_force")] == 2
+    assert ("kernels_coupling", "pore_water_shift") not in count
     assert sum(count.values()) == 24, dict(count)

@@ -76,3 +76,30 @@ def test_shifting_needs_soil():
     sc.water.pore_shifting = -1.0
     with pytest.raises(ConfigError, match="pore_shifting.*-1"):
         rechecked(sc)
+
+
+def test_shifting_is_on_with_soil_and_off_without_by_default():
+    """Unset, water.pore_shifting resolves to A = 2 in a scene with soil and no air (the solver shifts
+    the pore water and holds its buffer), and to 0 with air in the pores (air-escape) or without soil
+    (no buffer, no shift launched); an explicit value is kept, 0 included."""
+    from warpsph.config import PORE_SHIFTING_DEFAULT
+
+    def water_solver(name, shifting=None):
+        sc = warpsph.builtin_scene(name)
+        if shifting is not None:
+            sc.water.pore_shifting = shifting
+        sim = Simulation(rechecked(sc), "cpu")
+        return sim, next(s for s in sim.solver.layers if s.name == "water")
+
+    assert PORE_SHIFTING_DEFAULT == 2.0
+    sim, w = water_solver("darcy-column")
+    assert sim.model.layers["water"].material.pore_shifting == 2.0
+    assert w.shift_coef == 2.0 and w._shift is not None
+    sim, w = water_solver("darcy-column", 0.0)
+    assert w.shift_coef == 0.0 and w._shift is None
+    sim, w = water_solver("air-escape")  # air shares the pores: off
+    assert sim.model.layers["water"].material.pore_shifting == 0.0
+    assert w.shift_coef == 0.0 and w._shift is None
+    sim, w = water_solver("hydrostatic")
+    assert sim.model.layers["water"].material.pore_shifting == 0.0
+    assert w.shift_coef == 0.0 and w._shift is None

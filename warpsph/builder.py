@@ -289,6 +289,7 @@ class ModelBuilder:
         radius = SUPPORT * h0 * (VARIABLE_H_LIMIT if self.variable_h else 1.0)
         layers = {}
         with_soil = any(lay["phase"] == PHASE_SOIL and lay["x"] for lay in self._layers.values())
+        with_air = any(lay["phase"] == PHASE_AIR and lay["x"] for lay in self._layers.values())
         for name, lay in self._layers.items():
             if not lay["x"]:
                 continue
@@ -298,7 +299,7 @@ class ModelBuilder:
             keep = self._drop_overlaps(x, walls, wall_seen, name)
             mat = lay["material"]
             if isinstance(mat, MaterialWater):  # the 'auto' seepage forms: chosen by whether soil is present
-                mat = mat.resolved(with_soil)
+                mat = mat.resolved(with_soil, with_air)
             soil = lay["phase"] == PHASE_SOIL
             rho0 = mat.particle_density if soil else mat.density
             sigma = None

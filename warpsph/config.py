@@ -76,6 +76,9 @@ PORE_PRESSURE_GRADIENTS = ("symmetric", "difference", "consistent")
 """water.pore_pressure_gradient's forms (docs/THEORY.md section 10), in the order of
 WaterParams.difference_form (0, 1, 2)."""
 PORE_WATER_ONLY = PORE_PRESSURE_GRADIENTS[1:]  # they act on pore water: a ConfigError without soil
+PORE_SHIFTING_DEFAULT = 2.0
+"""water.pore_shifting's A where a scene with soil leaves it unset (Lind et al. 2012 use A = 2;
+measured with it: benchmarks/RESULTS.md, session 16)."""
 
 
 @dataclass(kw_only=True)
@@ -109,23 +112,27 @@ class MaterialWater:
                                         "is conserved to the gradient's truncation error; docs/THEORY.md section "
                                         "10); auto: consistent in a scene with soil, else symmetric",
                                         choices=("auto",) + PORE_PRESSURE_GRADIENTS)
-    pore_shifting: float = param(0.0, doc="particle shifting of pore water, coefficient A of dr = -A h |v| dt "
-                                 "grad C (0 = off; 2 is Xu et al.'s): keeps the arrangement of water that "
-                                 "flows through soil regular (docs/THEORY.md section 10, 'Pore-water "
-                                 "shifting'); experimental", ge=0.0, le=10.0)
+    pore_shifting: float | None = param(None, doc="particle shifting of pore water, coefficient A of dr = -A h |v| "
+                                        "dt grad C (0 = off; 2 is Lind et al.'s): keeps the arrangement of water "
+                                        "that flows through soil regular (docs/THEORY.md section 10, 'Pore-water "
+                                        "shifting'); default (unset): 2 in a scene with soil and no air, else 0",
+                                        ge=0.0, le=10.0)
 
-    def resolved(self, with_soil: bool) -> "MaterialWater":
+    def resolved(self, with_soil: bool, with_air: bool = False) -> "MaterialWater":
         """A copy with the 'auto' choices made: the seepage forms (renormalized diffusion
         correction, consistent pore-pressure gradient) where the water shares the domain with
         soil (the Darcy column within 5 % at k = 1e-3 and 1e-4 m/s, not yet at 1e-2 and 1e-5;
         upward seepage within 5 % of i_c across the column for e = 0.6 and 0.9:
         benchmarks/RESULTS.md), the plain WCSPH forms in free water (dam break, Poiseuille).
+        Pore-water shifting, unset, is A = 2 with soil and no air (Darcy column at k = 1e-2 within 5 %),
+        else 0: grad C counts water only, so where air shares the pores the water's support is cut at
+        the air and the shift would push water into it (an air pocket in sand rose 12 % slower).
         'difference' or 'consistent', or pore_shifting > 0, without soil is a ConfigError (they
         act on pore water only; the scene check says the same for scene files)."""
         if not with_soil and self.pore_pressure_gradient in PORE_WATER_ONLY:
             raise ConfigError(f"water.pore_pressure_gradient = {self.pore_pressure_gradient!r}: acts on pore water "
                               "only, and the model has no soil layer; use 'symmetric' or 'auto' (the default)")
-        if not with_soil and self.pore_shifting > 0.0:
+        if not with_soil and (self.pore_shifting or 0.0) > 0.0:
             raise ConfigError(f"water.pore_shifting = {self.pore_shifting}: shifts pore water only, and the model "
                               "has no soil layer; use 0 (the default)")
         return dataclasses.replace(
@@ -133,7 +140,9 @@ class MaterialWater:
             diffusion_correction=(("renormalized" if with_soil else "hydrostatic")
                                   if self.diffusion_correction == "auto" else self.diffusion_correction),
             pore_pressure_gradient=(("consistent" if with_soil else "symmetric")
-                                    if self.pore_pressure_gradient == "auto" else self.pore_pressure_gradient))
+                                    if self.pore_pressure_gradient == "auto" else self.pore_pressure_gradient),
+            pore_shifting=((PORE_SHIFTING_DEFAULT if with_soil and not with_air else 0.0)
+                           if self.pore_shifting is None else self.pore_shifting))
 
 
 @dataclass(kw_only=True)
@@ -175,7 +184,10 @@ class MaterialSoil:
     law: str = param("drucker-prager", doc="constitutive law; rigid: the soil does not move (a fixed porous "
                      "skeleton for seepage)", choices=("drucker-prager", "elastic", "rigid"))
     tension_cutoff: bool = param(True, doc="Drucker-Prager tension cut-off (Bui et al. 2008)")
-    artificial_viscosity: float = param(0.1, doc="Monaghan alpha", ge=0.0, le=1.0)
+    artificial_viscosity: float = param(0.1, doc="Monaghan alpha; its stress alpha c h mu scales with h, so a flow "
+                                        "that it stops changes with dx (the column collapse's run-out is a "
+                                        "function of alpha*dx: keep alpha*dx fixed to compare resolutions; "
+                                        "benchmarks/RESULTS.md, session 16)", ge=0.0, le=1.0)
     artificial_stress: float = param(0.0, doc="Monaghan (2000) epsilon against tensile instability (0.3 typical)",
                                      ge=0.0, le=1.0)
     stress_diffusion: float = param(0.1, doc="delta-SPH-type stress diffusion zeta against the odd-even stress "
@@ -409,7 +421,7 @@ class Scene:
         if self.water is not None and self.soil is None and self.water.pore_pressure_gradient in PORE_WATER_ONLY:
             raise ConfigError(f"water.pore_pressure_gradient = {self.water.pore_pressure_gradient!r}: acts on pore "
                               "water only, and the scene has no [soil]; use 'symmetric' or 'auto' (the default)")
-        if self.water is not None and self.soil is None and self.water.pore_shifting > 0.0:
+        if self.water is not None and self.soil is None and (self.water.pore_shifting or 0.0) > 0.0:
             raise ConfigError(f"water.pore_shifting = {self.water.pore_shifting}: shifts pore water only, and the "
                               "scene has no [soil]; use 0 (the default)")
         for i, b in enumerate(self.block):

@@ -375,7 +375,10 @@ def pore_water_shift(
     water and wall ghosts (Xu, Stansby & Laurence 2009, J. Comput. Phys. 228, 6703; Lind et al.
     2012, J. Comput. Phys. 231, 1499), for water in soil (n_a < 0.99) only, at most 0.02 dx a
     step. grad C vanishes on a regular arrangement with a full support (ghosts fill it at walls),
-    and the shift with |v|: water at rest is not moved."""
+    and the shift with |v|: water at rest is not moved. Where the support is cut (a free surface,
+    air), grad C is the surface's normal, not disorder, and the shift would push water out through
+    it: the shift is scaled by clamp((C_a - 0.90)/0.07, 0, 1), C_a = sum_b V_b W_ab (self, water,
+    wall ghosts), so a surface row (C ~ 0.6-0.8) is not moved and a full support (C ~ 1) fully."""
     i = wp.tid()
     shift_out[i] = wp.vec3(0.0)
     if poro[i] > 0.99:
@@ -383,6 +386,7 @@ def pore_water_shift(
     xi = x[i]
     hi = h[i]
     gc = wp.vec3(0.0)
+    cs = (mass[i] / rho[i]) * cubic_w(0.0, hi, space.norm, space.dim)
     for img in range(space.image_count):
         sh = image_shift(space, xi, img)
         if not image_valid(sh):
@@ -394,7 +398,9 @@ def pore_water_shift(
             hab = 0.5 * (hi + h[j])
             if j == i or not pair_in_reach(plates, q, x[j], r2, hab):
                 continue
-            gc += (mass[j] / rho[j]) * cubic_f(wp.sqrt(r2), hab, space.norm, space.dim) * d
+            vj = mass[j] / rho[j]
+            gc += vj * cubic_f(wp.sqrt(r2), hab, space.norm, space.dim) * d
+            cs += vj * cubic_w(wp.sqrt(r2), hab, space.norm, space.dim)
         if walls_near(walls, q):
             for w in wp.hash_grid_query(walls.grid, q, space.radius):
                 d = q - walls.position[w]
@@ -402,7 +408,9 @@ def pore_water_shift(
                 if not wall_in_reach(plates, walls.side[w], xi, walls.position[w], r2, hi):
                     continue
                 gc += walls.volume * cubic_f(wp.sqrt(r2), hi, space.norm, space.dim) * d
-    dr = (-coef * hi * wp.length(v[i]) * float(dt_arr[0])) * gc
+                cs += walls.volume * cubic_w(wp.sqrt(r2), hi, space.norm, space.dim)
+    full = wp.clamp((cs - 0.90) / 0.07, 0.0, 1.0)  # 0 where the support is cut (free surface, air)
+    dr = (-coef * full * hi * wp.length(v[i]) * float(dt_arr[0])) * gc
     lr = wp.length(dr)
     if lr > 0.02 * dx:
         dr = dr * (0.02 * dx / lr)

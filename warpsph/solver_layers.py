@@ -131,7 +131,7 @@ class WaterLayerSolver(LayerSolver):
         p.rho_floor = float(getattr(mat, "density_floor", 0.0))  # the air has none
         self.params = p
         with_soil = any(lm.phase == PHASE_SOIL for lm in model.layers.values())
-        self.shift_coef = float(getattr(mat, "pore_shifting", 0.0)) if with_soil else 0.0
+        self.shift_coef = float(getattr(mat, "pore_shifting", 0.0) or 0.0) if with_soil else 0.0
         self._shift = wp.zeros(self.layer.count, dtype=wp.vec3, device=model.device) if self.shift_coef > 0 else None
 
     def shift(self, so: State, dt: wp.array):
