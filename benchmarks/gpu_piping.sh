@@ -124,12 +124,13 @@ case ${1:-sweep} in
     s() { local name=$1; shift; timeout "$T" python3 benchmarks/piping_sweep.py "$@" $G --json "$OUT/sweep/$name.json" > "$OUT/sweep/$name.txt" 2>&1 & }
     python3 benchmarks/piping_sweep.py hold sheet-pile-air --dx 0.005 --t-end 0.002 --frames 1 $G --json "$OUT/sweep/warm.json" > "$OUT/sweep/warm.txt" 2>&1
     # the critical head with air by a ramp at 0.02 m/s from well below the saturated Terzaghi head (0.2016 m),
-    # beside the saturated sand at the same rate; stopped past 1 mm of prism heave
+    # beside the saturated sand at the same rate and the same numerics (no pore-water shifting: it is off
+    # by default where air shares the pores); stopped past 1 mm of prism heave
     s ramp_5mm_air ramp sheet-pile-air --dx 0.005 --ramp-time 8 --frames 160 --h-start 0.10 --h-end 0.26 --stop 0.001
-    s ramp_5mm_loose ramp sheet-pile-loose --dx 0.005 --ramp-time 8 --frames 160 --h-start 0.10 --h-end 0.26 --stop 0.001
+    s ramp_5mm_loose ramp sheet-pile-loose --dx 0.005 --ramp-time 8 --frames 160 --h-start 0.10 --h-end 0.26 --stop 0.001 --pore-shifting 0
     s ramp_2p5mm_air ramp sheet-pile-air --dx 0.0025 --ramp-time 8 --frames 160 --h-start 0.10 --h-end 0.26 --stop 0.001
     s hold_2p5mm_air hold sheet-pile-air --dx 0.0025 --t-end 1 --frames 20
-    s hold_2p5mm_loose hold sheet-pile-loose --dx 0.0025 --t-end 1 --frames 20
+    s hold_2p5mm_loose hold sheet-pile-loose --dx 0.0025 --t-end 1 --frames 20 --pore-shifting 0
     timeout "$T" python3 benchmarks/air_escape.py --device cuda:0 --dx 0.005 0.0025 --t-end 0.6 \
       --json "$OUT/sweep/air_escape.json" > "$OUT/sweep/air_escape.txt" 2>&1 &
     timeout "$T" python3 benchmarks/upward_seepage.py --device cuda:0 --dx 0.0025 --ramp 4 --out "$OUT/sweep" \

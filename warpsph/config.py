@@ -121,9 +121,9 @@ class MaterialWater:
     def resolved(self, with_soil: bool, with_air: bool = False) -> "MaterialWater":
         """A copy with the 'auto' choices made: the seepage forms (renormalized diffusion
         correction, consistent pore-pressure gradient) where the water shares the domain with
-        soil (the Darcy column within 5 % at k = 1e-3 and 1e-4 m/s, not yet at 1e-2 and 1e-5;
-        upward seepage within 5 % of i_c across the column for e = 0.6 and 0.9:
-        benchmarks/RESULTS.md), the plain WCSPH forms in free water (dam break, Poiseuille).
+        soil (the Darcy column's flux within 5 % at k = 1e-3, 1e-4 and 1e-5 m/s, and at 1e-2 with the
+        pore-water shifting; upward seepage within 5 % of i_c across the column for e = 0.6 and, on an
+        8 s ramp, 0.9: benchmarks/RESULTS.md), the plain WCSPH forms in free water (dam break, Poiseuille).
         Pore-water shifting, unset, is A = 2 with soil and no air (Darcy column at k = 1e-2 within 5 %),
         else 0: grad C counts water only, so where air shares the pores the water's support is cut at
         the air and the shift would push water into it (an air pocket in sand rose 12 % slower).
