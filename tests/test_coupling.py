@@ -47,7 +47,8 @@ def test_momentum_of_both_layers_is_conserved(device, grad_p):
     b = ModelBuilder(2, dx, (0, 0), (L, H), gravity=(0.0, 0.0), periodic=[True, True])
     b.add_water(MaterialWater(sound_speed=10.0, density_diffusion=0.1, artificial_viscosity=0.05,
                               pore_pressure_gradient=grad_p, diffusion_correction="hydrostatic"
-                              if grad_p == "symmetric" else "renormalized"))
+                              if grad_p == "symmetric" else "renormalized",
+                              pore_shifting=0.0))  # the figures below were measured without (it moves no momentum)
     b.add_soil(MaterialSoil(youngs_modulus=1e5, void_ratio=0.6, permeability=1e-3, law="elastic"))
     b.add_block("water", (0, 0), (L, H), pressure="zero", velocity=(0.05, 0.02))
     b.add_block("soil", (0, 0.02), (L, 0.05), pressure="zero")

@@ -115,7 +115,8 @@ class MaterialWater:
     pore_shifting: float | None = param(None, doc="particle shifting of pore water, coefficient A of dr = -A h |v| "
                                         "dt grad C (0 = off; 2 is Lind et al.'s): keeps the arrangement of water "
                                         "that flows through soil regular (docs/THEORY.md section 10, 'Pore-water "
-                                        "shifting'); default (unset): 2 in a scene with soil and no air, else 0",
+                                        "shifting'); leave it unset for the default: 2 in a scene with soil and no "
+                                        "air layer, else 0",
                                         ge=0.0, le=10.0)
 
     def resolved(self, with_soil: bool, with_air: bool = False) -> "MaterialWater":
@@ -134,7 +135,7 @@ class MaterialWater:
                               "only, and the model has no soil layer; use 'symmetric' or 'auto' (the default)")
         if not with_soil and (self.pore_shifting or 0.0) > 0.0:
             raise ConfigError(f"water.pore_shifting = {self.pore_shifting}: shifts pore water only, and the model "
-                              "has no soil layer; use 0 (the default)")
+                              "has no soil layer; use 0 or leave it unset (the default)")
         return dataclasses.replace(
             self,
             diffusion_correction=(("renormalized" if with_soil else "hydrostatic")
@@ -423,7 +424,7 @@ class Scene:
                               "water only, and the scene has no [soil]; use 'symmetric' or 'auto' (the default)")
         if self.water is not None and self.soil is None and (self.water.pore_shifting or 0.0) > 0.0:
             raise ConfigError(f"water.pore_shifting = {self.water.pore_shifting}: shifts pore water only, and the "
-                              "scene has no [soil]; use 0 (the default)")
+                              "scene has no [soil]; use 0 or leave it unset (the default)")
         for i, b in enumerate(self.block):
             if b.layer == "soil" and (b.top_pressure or b.carve):
                 raise ConfigError(f"block[{i}]: top_pressure and carve are for water and air blocks")

@@ -114,7 +114,7 @@ class Solver:
         """The passes at the new positions x^(n+1), velocities v^(n+1/2)."""
         for lay in self.layers:  # neighbour grids at x^(n+1)
             lay.build_grid(so)
-        for lay in self._shifted:  # pore-water shifting (off by default), then the grids again
+        for lay in self._shifted:  # pore-water shifting (on by default with soil and no air), then the grids again
             lay.shift(so, dt)
             lay.build_grid(so)
         for cpl in self.couplings:  # porosity at the fluid particles from the soil
