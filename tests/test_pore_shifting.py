@@ -103,3 +103,33 @@ def test_shifting_is_on_with_soil_and_off_without_by_default():
     sim, w = water_solver("hydrostatic")
     assert sim.model.layers["water"].material.pore_shifting == 0.0
     assert w.shift_coef == 0.0 and w._shift is None
+
+
+def _slab(shifting, t_end=0.03):
+    """darcy-column with the pore water only in 0 < y < 0.04 m of the 0.06 m periodic box: a slab of
+    pore water with a free surface at each face (2 dx of dry sand between it and its periodic image,
+    more than the 2.6 dx support), driven along x at the Darcy speed (k = 1e-2: pore speed 2.7 cm/s)."""
+    sc = warpsph.builtin_scene("darcy-column")
+    sc.soil.permeability, sc.water.pore_shifting = 1e-2, shifting
+    water = next(b for b in sc.block if b.layer == "water")
+    water.hi = [0.1, 0.04]
+    sim = Simulation(rechecked(sc), "cpu")
+    y = sim.frame().layers["water"]["position"][:, 1]
+    sim.advance_to(t_end)
+    f = sim.frame().layers["water"]
+    return np.ptp(y), np.ptp(f["position"][:, 1]), float(np.abs(f["velocity"][:, 0]).mean()), sc.solver.dx
+
+
+def test_shifting_leaves_a_free_surface_of_pore_water_in_place():
+    """At a free surface the support is cut and grad C is the surface's normal, so the plain shift
+    pushes the surface rows outwards: per step A h |v| dt |grad C| ~ 10 x 0.027 m/s x 1e-4 s x 0.3 =
+    8e-6 m (h |grad C| ~ 0.3 in a cut support), i.e. ~0.5 dx per face in the 300 steps here, so the
+    slab would thicken by ~1 dx (measured with the taper removed, a probe: 3.6 dx). The taper by the
+    kernel sum (C < 0.90: no shift) keeps the surface rows still: the slab's thickness must change by
+    less than 0.1 dx, as without shifting. The flow
+    itself must be running (mean |u| > 1 cm/s), or there would be nothing to shift."""
+    h0, h_shift, u, dx = _slab(10.0)
+    h0b, h_plain, _, _ = _slab(0.0)
+    assert u > 0.01, u
+    assert abs(h_plain - h0b) < 0.1 * dx, (h_plain, h0b)
+    assert abs(h_shift - h0) < 0.1 * dx, (h_shift, h0, dx)
