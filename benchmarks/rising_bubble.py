@@ -4,7 +4,8 @@
 
 Runs warpsph.bubble.rising_bubble at each dx (R/dx = 10, 20, ...) to t = 3 and prints the largest
 mean rise velocity (and when), the centroid height at t = 3, their errors against HYSING1 (the
-centroid's as a fraction of the reference rise 0.5813), particles, steps and wall time.
+centroid's as a fraction of the reference rise 0.5813), the smallest circularity (and when; the
+benchmark's third quantity, warpsph.bubble.bubble_shape), particles, steps and wall time.
 """
 
 from __future__ import annotations
@@ -33,9 +34,12 @@ def main(argv=None):
         s = r.summary()
         print(f"dx {dx:g} (R/dx {HYSING1['radius'] / dx:.0f}): V_max {s['v_max']:.4f} at t {s['t_v_max']:.2f} "
               f"(ref {HYSING1['v_max']} at {HYSING1['t_v_max']}; {s['v_max_error']:+.1%}), y_c(t_end) {s['y_end']:.4f} "
-              f"(ref {HYSING1['y_end']} at t = 3; rise {s['y_end_error']:+.1%}), {s['particles']} particles, "
+              f"(ref {HYSING1['y_end']} at t = 3; rise {s['y_end_error']:+.1%}), circularity min {s['c_min']:.4f} at "
+              f"t {s['t_c_min']:.2f} (ref {HYSING1['c_min']} at {HYSING1['t_c_min']}), at t_end {s['c_end']:.4f}, "
+              f"{s['particles']} particles, "
               f"{s['steps']} steps, {s['wall']:.0f} s", flush=True)
-        rows.append(dict(dx=dx, device=args.device, t=r.times.tolist(), y=r.centroid.tolist(), v=r.velocity.tolist(), **s))
+        rows.append(dict(dx=dx, device=args.device, t=r.times.tolist(), y=r.centroid.tolist(), v=r.velocity.tolist(),
+                         circularity=r.circularity.tolist(), **s))
     if args.json:
         with open(args.json, "w") as f:
             json.dump(rows, f)

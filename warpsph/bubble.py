@@ -83,9 +83,56 @@ def pocket_rise(dx: float = 0.01, radius: float = 0.05, width: float = 0.3, heig
 # (Re = 35, Eo = 10); no-slip top and bottom, free-slip sides; tracked to t = 3. Reference values
 # (their converged TP2D solution, as commonly quoted; the paper's tables were not available here to
 # check): largest rise velocity 0.2417 at t = 0.9239 (0.921-0.924 as quoted for their three codes; the test's
-# 0.1 s window covers the spread), centroid height at t = 3 1.0813.
+# 0.1 s window covers the spread), centroid height at t = 3 1.0813, smallest circularity 0.9013 at t = 1.9041.
 HYSING1 = dict(rho_w=1000.0, rho_a=100.0, mu_w=10.0, mu_a=1.0, g=0.98, sigma=24.5, radius=0.25,
-               center=(0.5, 0.5), width=1.0, height=2.0, t_end=3.0, v_max=0.2417, t_v_max=0.9239, y_end=1.0813)
+               center=(0.5, 0.5), width=1.0, height=2.0, t_end=3.0, v_max=0.2417, t_v_max=0.9239, y_end=1.0813,
+               c_min=0.9013, t_c_min=1.9041)
+
+
+def bubble_shape(x_light, x_heavy, dx: float) -> dict:
+    """Shape of a 2-D bubble from its particles: circularity, area, centroid and extent (Hysing et al. 2009).
+
+    The colour c(x) = sum_light W / sum_all W (a Shepard sum with the cubic B-spline of length
+    h = 2 dx, dx the particle spacing) is sampled on a grid of h/4 and the bubble is the largest
+    closed region of c > 1/2 (contourpy's marching squares). With h = 1.3 dx the staircase of a
+    lattice disc reads 0.990 at R = 10 dx and 0.987 at 20 dx; with 2 dx 0.997 at both, and a 2:1
+    ellipse within 0.4 % of Ramanujan's perimeter (tests/test_bubble_shape.py). Circularity = pi d_a / P_b, with d_a the diameter of the
+    circle of the region's area and P_b its perimeter: 1 for a circle, smaller as it deforms (Hysing's
+    benchmark quantity, their minimum 0.9013 at t = 1.9041 for test case 1)."""
+    import contourpy  # noqa: PLC0415 (matplotlib's dependency)
+    from scipy.spatial import cKDTree  # noqa: PLC0415
+
+    from .smoothing import cubic_w_np
+
+    light = np.asarray(x_light, float)[:, :2]
+    heavy = np.asarray(x_heavy, float)[:, :2]
+    if len(light) == 0:
+        raise ValueError("bubble_shape: no region of colour > 1/2 (no light particles)")
+    h = 2.0 * dx
+    g = 0.25 * h
+    lo, hi = light.min(0) - 3 * h, light.max(0) + 3 * h
+    xs, ys = np.arange(lo[0], hi[0] + g, g), np.arange(lo[1], hi[1] + g, g)
+    X, Y = np.meshgrid(xs, ys)
+    nodes = cKDTree(np.c_[X.ravel(), Y.ravel()])
+
+    def weight_sum(points):
+        d = nodes.sparse_distance_matrix(cKDTree(points), 2 * h, output_type="coo_matrix")
+        return np.bincount(d.row, weights=cubic_w_np(d.data, h, 2), minlength=X.size)
+
+    wl = weight_sum(light)
+    total = wl + weight_sum(heavy)
+    colour = np.where(total > 0, wl / np.where(total > 0, total, 1.0), 0.0).reshape(X.shape)
+    loops = [ln for ln in contourpy.contour_generator(xs, ys, colour).lines(0.5) if len(ln) > 3]
+    if not loops:
+        raise ValueError("bubble_shape: no region of colour > 1/2 (the light particles are too scattered)")
+    areas = [0.5 * abs(np.dot(ln[:, 0], np.roll(ln[:, 1], 1)) - np.dot(ln[:, 1], np.roll(ln[:, 0], 1)))
+             for ln in loops]
+    k = int(np.argmax(areas))
+    ln, area = loops[k], areas[k]
+    perimeter = float(np.linalg.norm(np.diff(np.vstack([ln, ln[:1]]), axis=0), axis=1).sum())
+    return dict(circularity=float(2 * np.sqrt(np.pi * area) / perimeter), area=float(area), perimeter=perimeter,
+                x_min=float(ln[:, 0].min()), x_max=float(ln[:, 0].max()), y_min=float(ln[:, 1].min()),
+                y_max=float(ln[:, 1].max()), loops=len(loops))
 
 
 @dataclass
@@ -95,15 +142,21 @@ class BubbleRise:
     velocity: np.ndarray  # mean vertical velocity of the air particles [m/s]
     particles: int
     steps: int
-    wall: float  # [s]
+    wall: float  # [s] of the run (the shape measure excluded)
+    circularity: np.ndarray | None = None  # bubble_shape's, at each sample (track_air with shape=True)
 
     def summary(self) -> dict:
         k = int(np.argmax(self.velocity))
         ref = HYSING1
-        return dict(v_max=float(self.velocity[k]), t_v_max=float(self.times[k]), y_end=float(self.centroid[-1]),
-                    v_max_error=float(self.velocity[k] / ref["v_max"] - 1.0),
-                    y_end_error=float((self.centroid[-1] - ref["y_end"]) / (ref["y_end"] - ref["center"][1])),
-                    particles=self.particles, steps=self.steps, wall=self.wall)
+        out = dict(v_max=float(self.velocity[k]), t_v_max=float(self.times[k]), y_end=float(self.centroid[-1]),
+                   v_max_error=float(self.velocity[k] / ref["v_max"] - 1.0),
+                   y_end_error=float((self.centroid[-1] - ref["y_end"]) / (ref["y_end"] - ref["center"][1])),
+                   particles=self.particles, steps=self.steps, wall=self.wall)
+        if self.circularity is not None:
+            j = int(np.argmin(self.circularity))
+            out.update(c_min=float(self.circularity[j]), t_c_min=float(self.times[j]),
+                       c_end=float(self.circularity[-1]), c_min_error=float(self.circularity[j] - ref["c_min"]))
+        return out
 
 
 def rising_bubble(dx: float = 0.025, t_end: float = 3.0, samples: int = 60, device: str = "cpu",
@@ -127,23 +180,33 @@ def rising_bubble(dx: float = 0.025, t_end: float = 3.0, samples: int = 60, devi
     sc.water.sound_speed = sound_speed
     sc.air.sound_speed = float(sound_speed * np.sqrt(sc.water.density / sc.air.density * sc.air.gamma
                                                      / sc.water.gamma))
-    return track_air(Simulation(rechecked(sc), device), t_end, samples, progress)
+    return track_air(Simulation(rechecked(sc), device), t_end, samples, progress, shape=True)
 
 
-def track_air(sim, t_end: float, samples: int, progress=None, from_start: bool = False) -> BubbleRise:
+def track_air(sim, t_end: float, samples: int, progress=None, from_start: bool = False,
+              shape: bool = False) -> BubbleRise:
     """Advance ``sim`` to t_end, sampling the air layer's centroid height (mean of its particles:
     one lattice, equal volumes) and mean vertical velocity at ``samples`` equal steps (and at its
-    start time if ``from_start``); ``progress(t, y, v)`` after each sample."""
+    start time if ``from_start``), and with ``shape`` the bubble's circularity against the water
+    (bubble_shape; its time is kept out of ``wall``); ``progress(t, y, v)`` after each sample."""
     import time
 
-    times, ys, vs = [], [], []
+    times, ys, vs, cs = [], [], [], []
     t0 = time.perf_counter()
+    measuring = 0.0
 
     def sample(t):
+        nonlocal measuring
         air = sim.state.layers["air"]
         times.append(t)
-        ys.append(float(air.particle_position.numpy()[:, 1].mean()))
+        xa = air.particle_position.numpy()
+        ys.append(float(xa[:, 1].mean()))
         vs.append(float(air.particle_velocity.numpy()[:, 1].mean()))
+        if shape:
+            t1 = time.perf_counter()
+            xw = sim.state.layers["water"].particle_position.numpy()
+            cs.append(bubble_shape(xa, xw, sim.scene.solver.dx)["circularity"])
+            measuring += time.perf_counter() - t1
 
     if from_start:
         sample(sim.state.time_host())
@@ -154,4 +217,4 @@ def track_air(sim, t_end: float, samples: int, progress=None, from_start: bool =
         if progress is not None:
             progress(t, ys[-1], vs[-1])
     return BubbleRise(np.asarray(times), np.asarray(ys), np.asarray(vs), sim.model.particle_count,
-                      sim.state.step, time.perf_counter() - t0)
+                      sim.state.step, time.perf_counter() - t0 - measuring, np.asarray(cs) if shape else None)
