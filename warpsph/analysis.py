@@ -49,6 +49,24 @@ def poiseuille_errors(position, velocity, t: float, width=1e-3, force=2e-4, nu=1
     return float(np.sqrt(np.mean(err**2)) / umax), float(np.abs(err).max() / umax)
 
 
+def two_layer_poiseuille(y, height: float, interface: float, force: float, rho1: float, mu1: float,
+                         rho2: float, mu2: float):
+    """Steady velocity u(y) [m/s] of two fluid layers between no-slip plates at y = 0 and ``height``,
+    fluid 1 (rho1, mu1) below the flat interface at y = ``interface``, fluid 2 above, both driven
+    along the plates by the body force ``force`` per unit mass [m/s^2]:
+
+        mu_k u_k'' = -rho_k f,   u_1(0) = u_2(H) = 0,   u_1 = u_2 and mu_1 u_1' = mu_2 u_2' at y = a
+
+    (velocity and shear stress continuous), so u_1 = -rho1 f y^2/(2 mu1) + A1 y and
+    u_2 = -rho2 f (y - H)^2/(2 mu2) + A2 (y - H), with A1, A2 from the two interface conditions."""
+    a, H, f = interface, height, force
+    lhs = np.array([[a, -(a - H)], [mu1, -mu2]])
+    rhs = np.array([rho1 * f * a * a / (2 * mu1) - rho2 * f * (a - H) ** 2 / (2 * mu2), rho1 * f * a - rho2 * f * (a - H)])
+    A1, A2 = np.linalg.solve(lhs, rhs)
+    y = np.asarray(y, float)
+    return np.where(y < a, -rho1 * f * y * y / (2 * mu1) + A1 * y, -rho2 * f * (y - H) ** 2 / (2 * mu2) + A2 * (y - H))
+
+
 def dam_break_front(position, dx: float, min_neighbours: int = 2) -> float:
     """Leading-edge x of the water: dx/2 beyond the largest x of a particle with at
     least ``min_neighbours`` other particles within 1.5 dx (isolated spray is
