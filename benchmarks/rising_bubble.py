@@ -36,6 +36,8 @@ def main(argv=None):
               f"(ref {HYSING1['v_max']} at {HYSING1['t_v_max']}; {s['v_max_error']:+.1%}), y_c(t_end) {s['y_end']:.4f} "
               f"(ref {HYSING1['y_end']} at t = 3; rise {s['y_end_error']:+.1%}), circularity min {s['c_min']:.4f} at "
               f"t {s['t_c_min']:.2f} (ref {HYSING1['c_min']} at {HYSING1['t_c_min']}), at t_end {s['c_end']:.4f}, "
+              f"curves (Hysing's figures): centroid lag up to {s['y_curve_max']:+.4f}, velocity rms {s['v_curve_rms']:.1%}"
+              f" (after t = 2: {s['v_curve_late'] if s['v_curve_late'] is None else format(s['v_curve_late'], '+.1%')}), "
               f"{s['particles']} particles, "
               f"{s['steps']} steps, {s['wall']:.0f} s", flush=True)
         rows.append(dict(dx=dx, device=args.device, t=r.times.tolist(), y=r.centroid.tolist(), v=r.velocity.tolist(),

@@ -57,3 +57,23 @@ def test_circularity_falls_as_the_bubble_deforms_and_ignores_a_stray_particle():
         assert s["loops"] == loops and abs(s["circularity"] - values[0]) < 1e-6 and s["y_max"] < 0.8, (radius, s)
     with pytest.raises(ValueError, match="no region"):
         bubble_shape(np.empty((0, 2)), heavy, dx)
+
+
+def test_hysing_reference_curves_are_consistent():
+    """The digitized centroid and velocity curves (warpsph/data/hysing_case1.csv) agree with each other:
+    the centroid's rise from t = 0.25 to 2.75 is the velocity's integral (trapezoids) within 1 % (the
+    digitizing's reading error; per segment the slope scatters by 2 %, 5 % over the peak), and they extend to the paper's tabulated y_c(3) = 1.0813 within 0.005
+    at the last velocity. A BubbleRise equal to the curves has zero curve errors in its summary."""
+    from warpsph.bubble import HYSING1, BubbleRise, hysing_curves
+
+    t_y, y_c, t_v, v_c = hysing_curves()
+    assert len(t_y) == len(t_v) == 11 and np.all(np.diff(t_y) > 0)
+    tt = np.linspace(t_y[0], t_y[-1], 2001)
+    vv = np.interp(tt, t_v, v_c)
+    rise = float(np.sum(0.5 * (vv[1:] + vv[:-1]) * np.diff(tt)))
+    assert abs(rise / (y_c[-1] - y_c[0]) - 1) < 0.01, rise / (y_c[-1] - y_c[0])
+    assert abs(y_c[-1] + v_c[-1] * (3.0 - t_y[-1]) - HYSING1["y_end"]) < 0.005
+    t = np.linspace(0.05, 3.0, 6000)
+    r = BubbleRise(t, np.interp(t, t_y, y_c), np.interp(t, t_v, v_c), 1, 1, 1.0)
+    s = r.summary()
+    assert abs(s["y_curve_max"]) < 1e-4 and s["v_curve_rms"] < 1e-4 and abs(s["v_curve_late"]) < 1e-4

@@ -135,6 +135,16 @@ def bubble_shape(x_light, x_heavy, dx: float) -> dict:
                 y_max=float(ln[:, 1].max()), loops=len(loops))
 
 
+def hysing_curves():
+    """Hysing et al. (2009) case 1 reference curves read off their figures (warpsph/data/hysing_case1.csv):
+    (t_y, y_c, t_v, v_c), 11 points each from t = 0.25 to 2.75."""
+    from importlib import resources
+
+    with resources.files("warpsph").joinpath("data/hysing_case1.csv").open() as fh:
+        data = np.loadtxt([ln for ln in fh if ln.strip() and ln.strip()[0].isdigit()], delimiter=",")
+    return data[:, 0], data[:, 1], data[:, 2], data[:, 3]
+
+
 @dataclass
 class BubbleRise:
     times: np.ndarray  # [s]
@@ -152,6 +162,13 @@ class BubbleRise:
                    v_max_error=float(self.velocity[k] / ref["v_max"] - 1.0),
                    y_end_error=float((self.centroid[-1] - ref["y_end"]) / (ref["y_end"] - ref["center"][1])),
                    particles=self.particles, steps=self.steps, wall=self.wall)
+        t_y, y_c, t_v, v_c = hysing_curves()
+        in_run = t_y <= self.times[-1] + 1e-9
+        if in_run.any():  # the curves' errors: largest centroid lag, rms of the relative velocity error
+            dy = np.interp(t_y[in_run], self.times, self.centroid) - y_c[in_run]
+            dv = np.interp(t_v[in_run], self.times, self.velocity) / v_c[in_run] - 1.0
+            out.update(y_curve_max=float(dy[np.argmax(np.abs(dy))]), v_curve_rms=float(np.sqrt(np.mean(dv * dv))),
+                       v_curve_late=float(np.mean(dv[t_v[in_run] > 2.0])) if (t_v[in_run] > 2.0).any() else None)
         if self.circularity is not None:
             j = int(np.argmin(self.circularity))
             out.update(c_min=float(self.circularity[j]), t_c_min=float(self.times[j]),
