@@ -2,7 +2,14 @@
 discharge against k dh/L and the linearity of the head, for several k at one time step.
 
     python benchmarks/darcy_reservoirs.py --device cpu [--k 1e-2 1e-3 1e-4 1e-5] [--t-end 1.2] [--former-forms] [--ramp-time 1]
-        [--pore-shifting 2]
+        [--pore-shifting 2] [--dx 0.01 0.005 0.0025]
+
+--dx: a resolution series (each k at each dx; the time step scaled with dx from the scene's
+6e-5 s at 5 mm, the acoustic limit). The JSON rows carry ``case`` = "darcy-reservoirs", ``dx``,
+``flux_error`` = |q/(k dh/L) - 1| and ``wall_s``, which benchmarks/speed_error.py plots. The
+scene's geometry is on a 2.5 mm grid (the sheet's gap 0.025 m, its face 0.0575 m): dx = 5, 2.5 and
+1.25 mm. At 10 mm the column is 5 particles tall and the reservoirs do not hold their levels
+(dh/L 1.14, 0.36, 0.26 in the last three frames at k = 1e-3): not a usable resolution.
 
 --former-forms: water.diffusion_correction = "hydrostatic" and water.pore_pressure_gradient =
 "symmetric", the forms before session 7 (the default with soil is renormalized / difference,
@@ -32,6 +39,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--k", type=float, nargs="+", default=[1e-2, 1e-3, 1e-4, 1e-5])
+    ap.add_argument("--dx", type=float, nargs="+", default=[None], help="particle spacings [m] (default: the scene's 5 mm)")
     ap.add_argument("--t-end", type=float, default=1.2)
     ap.add_argument("--frames", type=int, default=12)
     ap.add_argument("--json", default=None)
@@ -42,9 +50,12 @@ def main(argv=None):
     args = ap.parse_args(argv)
     wp.config.log_level = wp.LOG_WARNING
     rows = []
-    for k in args.k:
+    for k, dx in [(k, dx) for dx in args.dx for k in args.k]:
         sc = warpsph.builtin_scene("darcy-reservoirs")
         sc.soil.permeability = k
+        if dx is not None:
+            sc.solver.dt *= dx / sc.solver.dx
+            sc.solver.dx = dx
         sc.solver.t_end = args.t_end
         if args.ramp_time is not None:
             sc.reservoir.ramp_time = args.ramp_time
@@ -62,15 +73,16 @@ def main(argv=None):
             m = measure(sim.frame(), sc)
             m["t"] = t
             series.append(m)
-            print(f"k {k:g} t {t:.3f} q {m['q']:.4e} k dh/L {m['q_ref']:.4e} ratio {m['q'] / m['q_ref']:.4f} "
+            print(f"k {k:g} dx {sc.solver.dx:g} t {t:.3f} q {m['q']:.4e} k dh/L {m['q_ref']:.4e} ratio {m['q'] / m['q_ref']:.4f} "
                   f"above {m['q_above'] / m['q_ref']:.4f} below {m['q_below'] / m['q_ref']:.4f} "
                   f"i_col {m['i_col']:.4f} dh/L {m['i_total']:.4f} head nonlinearity {m['head_nonlinearity']:.4f}",
                   flush=True)
         last = series[-max(1, args.frames // 4):]  # the last quarter: steady
         ratio = float(np.mean([m["q"] / m["q_ref"] for m in last]))
-        rows.append(dict(k=k, former_forms=args.former_forms, ramp_time=sc.reservoir.ramp_time, pore_shifting=sim.model.layers['water'].material.pore_shifting, dt=sc.solver.dt, steps=int(sim.state.step), wall_s=time.perf_counter() - t0,
+        rows.append(dict(case="darcy-reservoirs", device=args.device, dx=sc.solver.dx, flux_error=abs(ratio - 1.0),
+                         gradient=float(np.mean([m["i_col"] / m["i_total"] for m in last])), k=k, former_forms=args.former_forms, ramp_time=sc.reservoir.ramp_time, pore_shifting=sim.model.layers['water'].material.pore_shifting, dt=sc.solver.dt, steps=int(sim.state.step), wall_s=time.perf_counter() - t0,
                          ratio=ratio, series=series))
-        print(f"k {k:g}: q / (k dh/L) = {ratio:.4f} over the last quarter ({sim.state.step} steps of "
+        print(f"k {k:g} dx {sc.solver.dx:g}: q / (k dh/L) = {ratio:.4f} over the last quarter ({sim.state.step} steps of "
               f"{sc.solver.dt:g} s, {rows[-1]['wall_s']:.0f} s)", flush=True)
     if args.json:
         with open(args.json, "w") as f:

@@ -5,7 +5,8 @@ scripts write, with the observed convergence order per case.
         [--png results/speed_error.png] [--md results/speed_error.md]
 
 Reads files written by benchmarks/validation.py and soil_validation.py ({"device": ..., "results":
-{case: [rows]}}) and coupling_validation.py ({"device": ..., "rows": [rows with "case"]}), ``wall_s`` per
+{case: [rows]}}), coupling_validation.py ({"device": ..., "rows": [rows with "case"]}) and
+darcy_reservoirs.py --dx (a list of such rows, each with its "device"), ``wall_s`` per
 row (its Darcy rows vary k at one dx, not a resolution series, and are left out). Each case's error is the
 measure its row names (below, against the references of VALIDATION.md); the order is
 p = log(e_1/e_2)/log(N_2/N_1) between successive resolutions N (particles per length: ``n``, or
@@ -26,6 +27,7 @@ MEASURES = {
     "hydrostatic": ("l2_pressure", "hydrostatic tank, p L2 (t = 2 s)"),
     "geostatic": ("err_sigma_v", "geostatic column, sigma_v L2"),
     "submerged-soil": ("pore_pressure", "submerged soil, pore pressure L2"),
+    "darcy-reservoirs": ("flux_error", "Darcy column, |q/(k dh/L) - 1|"),
 }
 
 
@@ -41,6 +43,8 @@ def series(path: str) -> tuple[str, dict[str, list[tuple[float, float, float]]]]
     case's error (a failed run) are skipped."""
     with open(path) as fh:
         data = json.load(fh)
+    if isinstance(data, list):  # darcy_reservoirs.py: a list of rows, each naming its case and device
+        data = {"device": next((r["device"] for r in data if "device" in r), path), "rows": data}
     by_case = dict(data.get("results", {}))
     for r in data.get("rows", []):
         by_case.setdefault(r.get("case"), []).append(r)
