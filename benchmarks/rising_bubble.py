@@ -24,13 +24,21 @@ def main(argv=None):
     ap.add_argument("--dx", type=float, nargs="+", default=[0.025])
     ap.add_argument("--t-end", type=float, default=HYSING1["t_end"])
     ap.add_argument("--sound-speed", type=float, default=15.0, help="heavy fluid's c [m/s] (the light one's follows)")
+    ap.add_argument("--set", action="append", default=[], metavar="SECTION.FIELD=VALUE",
+                    help="a scene value to change (repeatable), e.g. air.surface_tension=22.05; checked with the scene")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
+    overrides = {}
+    for item in args.set:
+        key, eq, value = item.partition("=")
+        if not eq:
+            ap.error(f"--set {item}: give SECTION.FIELD=VALUE")
+        overrides[key] = float(value)
     wp.config.log_level = wp.LOG_WARNING
     rows = []
     for dx in args.dx:
         r = rising_bubble(dx=dx, t_end=args.t_end, samples=max(1, int(round(args.t_end / 0.05))), device=args.device,
-                          sound_speed=args.sound_speed)
+                          sound_speed=args.sound_speed, overrides=overrides)
         s = r.summary()
         print(f"dx {dx:g} (R/dx {HYSING1['radius'] / dx:.0f}): V_max {s['v_max']:.4f} at t {s['t_v_max']:.2f} "
               f"(ref {HYSING1['v_max']} at {HYSING1['t_v_max']}; {s['v_max_error']:+.1%}), y_c(t_end) {s['y_end']:.4f} "
@@ -40,7 +48,7 @@ def main(argv=None):
               f" (after t = 2: {s['v_curve_late'] if s['v_curve_late'] is None else format(s['v_curve_late'], '+.1%')}), "
               f"{s['particles']} particles, "
               f"{s['steps']} steps, {s['wall']:.0f} s", flush=True)
-        rows.append(dict(dx=dx, device=args.device, t=r.times.tolist(), y=r.centroid.tolist(), v=r.velocity.tolist(),
+        rows.append(dict(dx=dx, device=args.device, overrides=overrides, t=r.times.tolist(), y=r.centroid.tolist(), v=r.velocity.tolist(),
                          circularity=r.circularity.tolist(), **s))
     if args.json:
         with open(args.json, "w") as f:

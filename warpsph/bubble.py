@@ -177,7 +177,7 @@ class BubbleRise:
 
 
 def rising_bubble(dx: float = 0.025, t_end: float = 3.0, samples: int = 60, device: str = "cpu",
-                  sound_speed: float = 15.0, progress=None) -> BubbleRise:
+                  sound_speed: float = 15.0, progress=None, overrides: dict | None = None) -> BubbleRise:
     """Hysing et al. (2009) test case 1 (HYSING1): the built-in scene ``rising-bubble`` at spacing dx.
 
     The heavy fluid is a water layer (rho 1000, nu = mu/rho = 0.01), the light one an air layer
@@ -186,7 +186,8 @@ def rising_bubble(dx: float = 0.025, t_end: float = 3.0, samples: int = 60, devi
     (c_a = c_w sqrt(10 x 1.4/7)), so the interface's pair pressure sees two equally stiff fluids.
     Both start hydrostatic from the lid. The rise velocity is the mean vertical velocity of the air
     particles and the centroid their mean height (equal volumes on one lattice: the area-weighted
-    means of the benchmark)."""
+    means of the benchmark). ``overrides`` {"section.field": value} are set on the scene last (e.g.
+    {"air.surface_tension": 22.05}) and checked with it."""
     from .config import rechecked
     from .scenes import builtin_scene
     from .simulation import Simulation
@@ -197,6 +198,14 @@ def rising_bubble(dx: float = 0.025, t_end: float = 3.0, samples: int = 60, devi
     sc.water.sound_speed = sound_speed
     sc.air.sound_speed = float(sound_speed * np.sqrt(sc.water.density / sc.air.density * sc.air.gamma
                                                      / sc.water.gamma))
+    for key, value in (overrides or {}).items():
+        section, _, field = key.partition(".")
+        part = getattr(sc, section, None)
+        if part is None or not hasattr(part, field):
+            from .params import ConfigError
+
+            raise ConfigError(f"{key}: no such scene field (give section.field, e.g. air.surface_tension)")
+        setattr(part, field, type(getattr(part, field))(value) if getattr(part, field) is not None else value)
     return track_air(Simulation(rechecked(sc), device), t_end, samples, progress, shape=True)
 
 
