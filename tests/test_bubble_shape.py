@@ -77,3 +77,15 @@ def test_hysing_reference_curves_are_consistent():
     r = BubbleRise(t, np.interp(t, t_y, y_c), np.interp(t, t_v, v_c), 1, 1, 1.0)
     s = r.summary()
     assert abs(s["y_curve_max"]) < 1e-4 and s["v_curve_rms"] < 1e-4 and abs(s["v_curve_late"]) < 1e-4
+
+
+def test_rising_bubble_overrides_are_checked_before_any_kernel():
+    """rising_bubble's scene overrides: an unknown field and an out-of-range value are ConfigErrors
+    naming the field, raised before the model is built."""
+    from warpsph.bubble import rising_bubble
+    from warpsph.params import ConfigError
+
+    with pytest.raises(ConfigError, match="air.nope: no such scene field"):
+        rising_bubble(overrides={"air.nope": 1.0})
+    with pytest.raises(ConfigError, match=r"air\.surface_tension = -1\.0"):
+        rising_bubble(overrides={"air.surface_tension": -1.0})
