@@ -1,0 +1,31 @@
+"""Pairing of fluid particles under a positive pressure (benchmarks/pairing.py, session 17): a
+periodic box of one fluid at a uniform gauge pressure, its lattice jittered by 5 % dx, run for 0.6 s
+with no forcing, should keep its spacing. Swegle et al. (1995): with the cubic B-spline, pairs closer
+than 2h/3 (0.87 dx at h = 1.3 dx) are unstable under compression, at a rate ~ sqrt(p/rho)/h
+against the viscous damping nu/h^2."""
+
+from pathlib import Path
+
+import pytest
+from conftest import load_script
+
+pairing = load_script(Path(__file__).resolve().parents[1] / "benchmarks" / "pairing.py")
+
+
+@pytest.mark.parametrize("case", ["bubble's heavy fluid", "same, h = 1.0 dx", "same, at p0 = 0", "same, nu x 3"])
+def test_spacing_holds_where_the_pairing_is_damped_or_absent(case):
+    """Measured median nearest-neighbour spacing after 0.6 s: 0.96, 1.00, 0.95 (the jittered start),
+    0.78 dx, with no particle closer than dx/2. Bound: median above 0.7 dx and no pair below dx/2 (the
+    paired runs read 0.09-0.43 dx and 68-89 % below dx/2)."""
+    row = next(c for c in pairing.CASES if c[0] == case)
+    median, close, _ = pairing.run_case(*row[1:])
+    assert median > 0.7 and close == 0.0, (case, median, close)
+
+
+@pytest.mark.xfail(strict=True, reason="known defect: the cubic B-spline's compressive pairing (Swegle et al. "
+                   "1995) in the rising bubble's light fluid (p/rho = 14.7 m^2/s^2); measured median 0.43 dx, "
+                   "68 % of particles within dx/2 of another; a fix (e.g. a Wendland kernel) makes this pass")
+def test_light_fluid_under_pressure_keeps_its_spacing():
+    row = next(c for c in pairing.CASES if c[0] == "bubble's light fluid")
+    median, close, _ = pairing.run_case(*row[1:])
+    assert median > 0.7 and close == 0.0, (median, close)
