@@ -31,9 +31,12 @@ def main(argv=None):
     overrides = {}
     for item in args.set:
         key, eq, value = item.partition("=")
-        if not eq:
-            ap.error(f"--set {item}: give SECTION.FIELD=VALUE")
-        overrides[key] = float(value)
+        try:
+            if not eq:
+                raise ValueError
+            overrides[key] = float(value)
+        except ValueError:
+            ap.error(f"--set {item}: give SECTION.FIELD=VALUE with a number, e.g. air.surface_tension=22.05")
     wp.config.log_level = wp.LOG_WARNING
     rows = []
     for dx in args.dx:

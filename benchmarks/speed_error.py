@@ -38,21 +38,28 @@ def resolution(row: dict) -> float:
     return 1.0 / float(row["dx"])
 
 
+def base_case(case) -> str:
+    """The MEASURES key of a series: its case name without the " k=..." that keeps one permeability's
+    resolution series apart from another's (darcy_reservoirs.py runs each k at each dx)."""
+    return str(case).split(" k=")[0]
+
+
 def series(path: str) -> tuple[str, dict[str, list[tuple[float, float, float]]]]:
     """(device, {case: [(resolution, wall_s, error), ...]}) of one JSON file; rows without the
     case's error (a failed run) are skipped."""
     with open(path) as fh:
         data = json.load(fh)
-    if isinstance(data, list):  # darcy_reservoirs.py: a list of rows, each naming its case and device
-        data = {"device": next((r["device"] for r in data if "device" in r), path), "rows": data}
+    if isinstance(data, list):  # darcy_reservoirs.py: a list of rows, each naming its case, device and k
+        data = {"device": next((r["device"] for r in data if "device" in r), path),
+                "rows": [dict(r, case=f"{r['case']} k={r['k']:g}") if "k" in r else r for r in data]}
     by_case = dict(data.get("results", {}))
     for r in data.get("rows", []):
         by_case.setdefault(r.get("case"), []).append(r)
     out = {}
     for case, rows in by_case.items():
-        if case not in MEASURES:
+        if base_case(case) not in MEASURES:
             continue
-        key = MEASURES[case][0]
+        key = MEASURES[base_case(case)][0]
         pts = [(resolution(r), float(r["wall_s"]), float(r[key])) for r in rows
                if key in r and "wall_s" in r and math.isfinite(float(r[key])) and float(r[key]) > 0.0]
         if pts:
@@ -103,7 +110,7 @@ def plot(files: dict[str, dict], path: str) -> bool:
             ax.loglog([w for _, w, _ in pts], [e for _, _, e in pts], "o-", label=device)
             for (n, w, e) in pts:
                 ax.annotate(f"{n:g}", (w, e), textcoords="offset points", xytext=(3, 3), fontsize=7)
-        ax.set_title(MEASURES[case][1], fontsize=9)
+        ax.set_title(MEASURES[base_case(case)][1] + case[len(base_case(case)):], fontsize=9)
         ax.set_xlabel("wall time [s]")
         ax.set_ylabel("error")
         ax.grid(True, which="both", alpha=0.3)

@@ -25,11 +25,13 @@ def test_order_and_cost_slope_of_a_power_law(se, tmp_path):
     b = tmp_path / "b.json"
     b.write_text(json.dumps({"device": "cardB", "rows": [dict(case="submerged-soil", dx=1.0 / n, wall_s=float(n) ** 3,
                                                                  pore_pressure=3.0 * n**-2.0) for n in (40, 10, 20)]}))
-    c = tmp_path / "c.json"  # darcy_reservoirs.py --dx: a bare list of rows, each with its case and device
-    c.write_text(json.dumps([dict(case="darcy-reservoirs", device="cpu", k=1e-3, dx=1.0 / n, wall_s=float(n) ** 3,
-                                  flux_error=3.0 * n**-2.0) for n in (20, 10, 40)]))
-    assert se.series(str(c))[0] == "cpu"
-    for path, case in ((a, "poiseuille"), (b, "submerged-soil"), (c, "darcy-reservoirs")):
+    c = tmp_path / "c.json"  # darcy_reservoirs.py --dx: a bare list of rows, each with its case, device and k
+    c.write_text(json.dumps([dict(case="darcy-reservoirs", device="cpu", k=k, dx=1.0 / n, wall_s=float(n) ** 3,
+                                  flux_error=s * n**-2.0) for n in (20, 10, 40) for k, s in ((1e-3, 3.0), (1e-4, 5.0))]))
+    device, darcy = se.series(str(c))
+    assert device == "cpu" and sorted(darcy) == ["darcy-reservoirs k=0.0001", "darcy-reservoirs k=0.001"]  # one series per k
+    for path, case in ((a, "poiseuille"), (b, "submerged-soil"), (c, "darcy-reservoirs k=0.001"),
+                       (c, "darcy-reservoirs k=0.0001")):
         _, cases = se.series(str(path))
         pts = cases[case]
         assert [round(p[0]) for p in pts] == [10, 20, 40]  # sorted by resolution, the failed row gone

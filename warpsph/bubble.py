@@ -90,13 +90,14 @@ HYSING1 = dict(rho_w=1000.0, rho_a=100.0, mu_w=10.0, mu_a=1.0, g=0.98, sigma=24.
 
 
 def bubble_shape(x_light, x_heavy, dx: float) -> dict:
-    """Shape of a 2-D bubble from its particles: circularity, area, centroid and extent (Hysing et al. 2009).
+    """Shape of a 2-D bubble from its particles: circularity, area, perimeter and extent (Hysing et al. 2009).
 
     The colour c(x) = sum_light W / sum_all W (a Shepard sum with the cubic B-spline of length
     h = 2 dx, dx the particle spacing) is sampled on a grid of h/4 and the bubble is the largest
     closed region of c > 1/2 (contourpy's marching squares). With h = 1.3 dx the staircase of a
-    lattice disc reads 0.990 at R = 10 dx and 0.987 at 20 dx; with 2 dx 0.997 at both, and a 2:1
-    ellipse within 0.4 % of Ramanujan's perimeter (tests/test_bubble_shape.py). Circularity = pi d_a / P_b, with d_a the diameter of the
+    lattice disc reads 0.990 at R = 10 dx and 0.987 at 20 dx; with 2 dx 0.997 at both, and ellipses
+    up to 2.1:1 within 0.4 % of Ramanujan's perimeter at R = 20 dx (+0.6 % for 2.1:1 at R = 10 dx,
+    whose ends are rounded off by the 4 dx support; tests/test_bubble_shape.py). Circularity = pi d_a / P_b, with d_a the diameter of the
     circle of the region's area and P_b its perimeter: 1 for a circle, smaller as it deforms (Hysing's
     benchmark quantity, their minimum 0.9013 at t = 1.9041 for test case 1)."""
     import contourpy  # noqa: PLC0415 (matplotlib's dependency)
