@@ -22,19 +22,24 @@ import time
 import numpy as np
 import warp as wp
 
-#: (label, layer, rho0 [kg/m^3], c [m/s], p0 [Pa], h/dx, nu [m^2/s])
+#: (label, layer, rho0 [kg/m^3], c [m/s], p0 [Pa], h/dx, nu [m^2/s], kernel)
 CASES = [
-    ("bubble's light fluid", "air", 100.0, 21.2132, 1470.0, 1.3, 0.01),
-    ("same, h = 1.0 dx", "air", 100.0, 21.2132, 1470.0, 1.0, 0.01),
-    ("same, h = 1.6 dx", "air", 100.0, 21.2132, 1470.0, 1.6, 0.01),
-    ("same, at p0 = 0", "air", 100.0, 21.2132, 0.0, 1.3, 0.01),
-    ("same, nu x 3", "air", 100.0, 21.2132, 1470.0, 1.3, 0.03),
-    ("bubble's heavy fluid", "water", 1000.0, 15.0, 1470.0, 1.3, 0.01),
-    ("heavy fluid, p0 x 10", "water", 1000.0, 15.0, 14700.0, 1.3, 0.01),
+    ("bubble's light fluid", "air", 100.0, 21.2132, 1470.0, 1.3, 0.01, "cubic"),
+    ("same, h = 1.0 dx", "air", 100.0, 21.2132, 1470.0, 1.0, 0.01, "cubic"),
+    ("same, h = 1.6 dx", "air", 100.0, 21.2132, 1470.0, 1.6, 0.01, "cubic"),
+    ("same, at p0 = 0", "air", 100.0, 21.2132, 0.0, 1.3, 0.01, "cubic"),
+    ("same, nu x 3", "air", 100.0, 21.2132, 1470.0, 1.3, 0.03, "cubic"),
+    ("bubble's heavy fluid", "water", 1000.0, 15.0, 1470.0, 1.3, 0.01, "cubic"),
+    ("heavy fluid, p0 x 10", "water", 1000.0, 15.0, 14700.0, 1.3, 0.01, "cubic"),
+    ("light fluid, Wendland C2", "air", 100.0, 21.2132, 1470.0, 1.3, 0.01, "wendland-c2"),
+    ("same, Wendland C2, h = 1.6 dx", "air", 100.0, 21.2132, 1470.0, 1.6, 0.01, "wendland-c2"),
+    ("same, Wendland C2, h = 2.0 dx", "air", 100.0, 21.2132, 1470.0, 2.0, 0.01, "wendland-c2"),
+    ("heavy fluid, p0 x 10, Wendland C2", "water", 1000.0, 15.0, 14700.0, 1.3, 0.01, "wendland-c2"),
 ]
 
 
-def run_case(layer, rho0, c, p0, h_factor, nu, device="cpu", dx=0.025, size=0.5, t_end=0.6, seed=1):
+def run_case(layer, rho0, c, p0, h_factor, nu, kernel="cubic", device="cpu", dx=0.025, size=0.5, t_end=0.6,
+             seed=1):
     """(median nearest-neighbour distance / dx, share below dx/2, largest speed) after t_end."""
     from scipy.spatial import cKDTree
 
@@ -43,7 +48,8 @@ def run_case(layer, rho0, c, p0, h_factor, nu, device="cpu", dx=0.025, size=0.5,
     from warpsph.geometry import lattice
     from warpsph.solver import Solver
 
-    b = ModelBuilder(2, dx, [0, 0], [size, size], gravity=(0.0, 0.0), periodic=[True, True], h_factor=h_factor)
+    b = ModelBuilder(2, dx, [0, 0], [size, size], gravity=(0.0, 0.0), periodic=[True, True], h_factor=h_factor,
+                     kernel=kernel)
     kind = MaterialAir if layer == "air" else MaterialWater
     mat = kind(density=rho0, sound_speed=c, viscosity=nu, density_diffusion=0.1)
     (b.add_air if layer == "air" else b.add_water)(mat)
@@ -70,15 +76,15 @@ def main(argv=None):
     args = ap.parse_args(argv)
     wp.config.log_level = wp.LOG_WARNING
     rows = []
-    print("| case | rho0 | c | p0 | h/dx | nu | median spacing / dx | below dx/2 | largest speed | wall |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
-    for label, layer, rho0, c, p0, hf, nu in CASES:
+    print("| case | rho0 | c | p0 | h/dx | nu | kernel | median spacing / dx | below dx/2 | largest speed | wall |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for label, layer, rho0, c, p0, hf, nu, kernel in CASES:
         t0 = time.perf_counter()
-        med, close, speed = run_case(layer, rho0, c, p0, hf, nu, args.device)
+        med, close, speed = run_case(layer, rho0, c, p0, hf, nu, kernel, args.device)
         wall = time.perf_counter() - t0
-        rows.append(dict(case=label, layer=layer, rho0=rho0, c=c, p0=p0, h_factor=hf, nu=nu, median=med,
+        rows.append(dict(case=label, layer=layer, rho0=rho0, c=c, p0=p0, h_factor=hf, nu=nu, kernel=kernel, median=med,
                          below_half=close, speed=speed, wall_s=wall))
-        print(f"| {label} | {rho0:g} | {c:g} | {p0:g} | {hf:g} | {nu:g} | {med:.2f} | {close:.0%} | {speed:.3g} m/s "
+        print(f"| {label} | {rho0:g} | {c:g} | {p0:g} | {hf:g} | {nu:g} | {kernel} | {med:.2f} | {close:.0%} | {speed:.3g} m/s "
               f"| {wall:.0f} s |", flush=True)
     if args.json:
         with open(args.json, "w") as f:

@@ -25,18 +25,19 @@ def main(argv=None):
     ap.add_argument("--t-end", type=float, default=HYSING1["t_end"])
     ap.add_argument("--sound-speed", type=float, default=15.0, help="heavy fluid's c [m/s] (the light one's follows)")
     ap.add_argument("--set", action="append", default=[], metavar="SECTION.FIELD=VALUE",
-                    help="a scene value to change (repeatable), e.g. air.surface_tension=22.05; checked with the scene")
+                    help="a scene value to change (repeatable), e.g. air.surface_tension=22.05 or "
+                         "solver.kernel=wendland-c2; checked with the scene")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
     overrides = {}
     for item in args.set:
         key, eq, value = item.partition("=")
+        if not eq or not key or not value:
+            ap.error(f"--set {item}: give SECTION.FIELD=VALUE, e.g. air.surface_tension=22.05")
         try:
-            if not eq:
-                raise ValueError
             overrides[key] = float(value)
         except ValueError:
-            ap.error(f"--set {item}: give SECTION.FIELD=VALUE with a number, e.g. air.surface_tension=22.05")
+            overrides[key] = value  # a name (solver.kernel=wendland-c2): the scene check takes it or says why
     wp.config.log_level = wp.LOG_WARNING
     rows = []
     for dx in args.dx:
@@ -49,10 +50,11 @@ def main(argv=None):
               f"t {s['t_c_min']:.2f} (ref {HYSING1['c_min']} at {HYSING1['t_c_min']}), at t_end {s['c_end']:.4f}, "
               f"curves (Hysing's figures): centroid lag up to {s['y_curve_max']:+.4f}, velocity rms {s['v_curve_rms']:.1%}"
               f" (after t = 2: {s['v_curve_late'] if s['v_curve_late'] is None else format(s['v_curve_late'], '+.1%')}), "
+              f"air's median spacing {s['spacing_end']:.2f} dx at t_end (smallest {s['spacing_min']:.2f}), "
               f"{s['particles']} particles, "
               f"{s['steps']} steps, {s['wall']:.0f} s", flush=True)
         rows.append(dict(dx=dx, device=args.device, overrides=overrides, t=r.times.tolist(), y=r.centroid.tolist(), v=r.velocity.tolist(),
-                         circularity=r.circularity.tolist(), **s))
+                         circularity=r.circularity.tolist(), spacing=r.spacing.tolist(), **s))
     if args.json:
         with open(args.json, "w") as f:
             json.dump(rows, f)

@@ -89,3 +89,7 @@ def test_rising_bubble_overrides_are_checked_before_any_kernel():
         rising_bubble(overrides={"air.nope": 1.0})
     with pytest.raises(ConfigError, match=r"air\.surface_tension = -1\.0"):
         rising_bubble(overrides={"air.surface_tension": -1.0})
+    with pytest.raises(ConfigError, match=r"air\.surface_tension = 'strong': must be a float"):
+        rising_bubble(overrides={"air.surface_tension": "strong"})
+    with pytest.raises(ConfigError, match=r"solver\.kernel = 'gaussian'"):
+        rising_bubble(overrides={"solver.kernel": "gaussian"})

@@ -24,8 +24,21 @@ def test_spacing_holds_where_the_pairing_is_damped_or_absent(case):
 
 @pytest.mark.xfail(strict=True, reason="known defect: the cubic B-spline's compressive pairing (Swegle et al. "
                    "1995) in the rising bubble's light fluid (p/rho = 14.7 m^2/s^2); measured median 0.43 dx, "
-                   "68 % of particles within dx/2 of another; a fix (e.g. a Wendland kernel) makes this pass")
+                   "68 % of particles within dx/2 of another, with the default cubic kernel; solver.kernel = "
+                   "wendland-c2 cures it (next test)")
 def test_light_fluid_under_pressure_keeps_its_spacing():
     row = next(c for c in pairing.CASES if c[0] == "bubble's light fluid")
     median, close, _ = pairing.run_case(*row[1:])
     assert median > 0.7 and close == 0.0, (median, close)
+
+
+@pytest.mark.parametrize("case", ["light fluid, Wendland C2", "same, Wendland C2, h = 1.6 dx",
+                                  "heavy fluid, p0 x 10, Wendland C2"])
+def test_wendland_kernel_holds_the_spacing_where_the_cubic_pairs(case):
+    """The same boxes with solver.kernel = 'wendland-c2' (its Fourier transform is positive: no
+    pairing mode, Dehnen & Aly 2012). Their cubic twins read 0.43, 0.09 and 0.43 dx with 68-89 %
+    below dx/2; measured with Wendland C2: 1.00, 0.97, 1.00 dx and none below dx/2. Bound as
+    above: median above 0.7 dx, no pair below dx/2."""
+    row = next(c for c in pairing.CASES if c[0] == case)
+    median, close, _ = pairing.run_case(*row[1:])
+    assert median > 0.7 and close == 0.0, (case, median, close)

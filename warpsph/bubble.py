@@ -155,6 +155,7 @@ class BubbleRise:
     steps: int
     wall: float  # [s] of the run (the shape measure excluded)
     circularity: np.ndarray | None = None  # bubble_shape's, at each sample (track_air with shape=True)
+    spacing: np.ndarray | None = None  # the air particles' median nearest-neighbour distance / dx (same)
 
     def summary(self) -> dict:
         k = int(np.argmax(self.velocity))
@@ -174,6 +175,8 @@ class BubbleRise:
             j = int(np.argmin(self.circularity))
             out.update(c_min=float(self.circularity[j]), t_c_min=float(self.times[j]),
                        c_end=float(self.circularity[-1]), c_min_error=float(self.circularity[j] - ref["c_min"]))
+        if self.spacing is not None:  # pairing (benchmarks/pairing.py): a lattice keeps ~1
+            out.update(spacing_min=float(self.spacing.min()), spacing_end=float(self.spacing[-1]))
         return out
 
 
@@ -206,7 +209,13 @@ def rising_bubble(dx: float = 0.025, t_end: float = 3.0, samples: int = 60, devi
             from .params import ConfigError
 
             raise ConfigError(f"{key}: no such scene field (give section.field, e.g. air.surface_tension)")
-        setattr(part, field, type(getattr(part, field))(value) if getattr(part, field) is not None else value)
+        old = getattr(part, field)
+        try:
+            setattr(part, field, type(old)(value) if old is not None else value)
+        except (TypeError, ValueError):
+            from .params import ConfigError
+
+            raise ConfigError(f"{key} = {value!r}: must be a {type(old).__name__} like its default {old!r}") from None
     return track_air(Simulation(rechecked(sc), device), t_end, samples, progress, shape=True)
 
 
@@ -215,10 +224,13 @@ def track_air(sim, t_end: float, samples: int, progress=None, from_start: bool =
     """Advance ``sim`` to t_end, sampling the air layer's centroid height (mean of its particles:
     one lattice, equal volumes) and mean vertical velocity at ``samples`` equal steps (and at its
     start time if ``from_start``), and with ``shape`` the bubble's circularity against the water
-    (bubble_shape; its time is kept out of ``wall``); ``progress(t, y, v)`` after each sample."""
+    (bubble_shape) and the air's median nearest-neighbour spacing (both kept out of ``wall``);
+    ``progress(t, y, v)`` after each sample."""
     import time
 
-    times, ys, vs, cs = [], [], [], []
+    from scipy.spatial import cKDTree
+
+    times, ys, vs, cs, nn = [], [], [], [], []
     t0 = time.perf_counter()
     measuring = 0.0
 
@@ -233,6 +245,8 @@ def track_air(sim, t_end: float, samples: int, progress=None, from_start: bool =
             t1 = time.perf_counter()
             xw = sim.state.layers["water"].particle_position.numpy()
             cs.append(bubble_shape(xa, xw, sim.scene.solver.dx)["circularity"])
+            pts = xa[:, :2]
+            nn.append(float(np.median(cKDTree(pts).query(pts, k=2)[0][:, 1])) / sim.scene.solver.dx)
             measuring += time.perf_counter() - t1
 
     if from_start:
@@ -244,4 +258,5 @@ def track_air(sim, t_end: float, samples: int, progress=None, from_start: bool =
         if progress is not None:
             progress(t, ys[-1], vs[-1])
     return BubbleRise(np.asarray(times), np.asarray(ys), np.asarray(vs), sim.model.particle_count,
-                      sim.state.step, time.perf_counter() - t0 - measuring, np.asarray(cs) if shape else None)
+                      sim.state.step, time.perf_counter() - t0 - measuring, np.asarray(cs) if shape else None,
+                      np.asarray(nn) if shape else None)

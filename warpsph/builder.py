@@ -13,7 +13,7 @@ from .config import MaterialSoil, MaterialWater, Scene
 from .kernels_space import Plates, Space
 from .model import PHASE_AIR, PHASE_SOIL, PHASE_WATER, LayerModel, Model, WallModel
 from .params import ConfigError
-from .smoothing import SUPPORT, cubic_norm
+from .smoothing import KERNELS, SUPPORT, kernel_index, kernel_norm
 
 VARIABLE_H_LIMIT = 1.05
 """With variable h, h is capped at this multiple of h0 so the grid radius stays valid."""
@@ -36,12 +36,17 @@ class ModelBuilder:
         gravity: body force per unit mass [m/s^2].
         periodic: periodic flag per axis.
         variable_h: whether the solver updates h from mass and density.
+        kernel: smoothing function, one of ``smoothing.KERNELS`` (the cubic B-spline
+            of the paper, or Wendland C2, which has no pairing instability).
     """
 
     def __init__(self, dim, dx, domain_lo, domain_hi, h_factor=1.3, gravity=(0.0, -9.81),
-                 periodic=None, variable_h=False):
+                 periodic=None, variable_h=False, kernel="cubic"):
         if dim not in (2, 3):
             raise ConfigError(f"dim = {dim}: must be 2 or 3")
+        if kernel not in KERNELS:
+            raise ConfigError(f"kernel = {kernel!r}: must be one of {', '.join(KERNELS)}")
+        self.kernel = kernel
         self.dim = dim
         self.dx = float(dx)
         self.h_factor = float(h_factor)
@@ -320,7 +325,8 @@ class ModelBuilder:
 
         space = Space()
         space.dim = self.dim
-        space.norm = cubic_norm(self.dim)
+        space.kind = kernel_index(self.kernel)
+        space.norm = kernel_norm(self.kernel, self.dim)
         space.radius = radius
         space.lo = wp.vec3(*self.domain_lo)
         space.length = wp.vec3(*(self.domain_hi - self.domain_lo))
@@ -355,7 +361,8 @@ class ModelBuilder:
             gsel = [sees(seen) for seen in self._guard_seen]
             if not all(gsel):
                 layer_guards[name] = _plates_struct([g for g, ok in zip(self._guards, gsel) if ok], self.dim, device)
-        return Model(device=device, dim=self.dim, dx=self.dx, h_factor=self.h_factor, gravity=self.gravity,
+        return Model(device=device, dim=self.dim, dx=self.dx, h_factor=self.h_factor, kernel=self.kernel,
+                     gravity=self.gravity,
                      domain_lo=self.domain_lo, domain_hi=self.domain_hi, periodic=self.periodic, space=space,
                      plates=plates, plate_count=len(self._plates), guards=guards, walls=wm, layers=layers,
                      grid_dims=tuple(dims), layer_walls=layer_walls, layer_plates=layer_plates,
@@ -436,7 +443,7 @@ def builder_from_scene(scene: Scene) -> ModelBuilder:
     """A ModelBuilder holding every layer, block and wall of a scene."""
     s = scene.solver
     b = ModelBuilder(scene.dim, s.dx, scene.domain.lo, scene.domain.hi, s.h_factor, s.gravity,
-                     scene.domain.periodic, s.variable_h)
+                     scene.domain.periodic, s.variable_h, s.kernel)
     if scene.water is not None:
         b.add_water(scene.water)
     if scene.soil is not None:

@@ -56,6 +56,8 @@ class SolverConfig:
 
     dx: float = param(doc="initial particle spacing", unit="m", gt=0.0)
     h_factor: float = param(1.3, doc="smoothing length h = h_factor * dx (support 2h)", gt=0.5, le=3.0)
+    kernel: str = param("cubic", doc="smoothing function: the paper's cubic B-spline, or Wendland C2 (no pairing "
+                        "under pressure; THEORY.md section 1)", choices=("cubic", "wendland-c2"))
     t_end: float = param(1.0, doc="end time", unit="s", gt=0.0)
     gravity: list[float] = param(default_factory=lambda: [0.0, -9.81], doc="body force per unit mass",
                                  unit="m/s^2", length=(2, 3))

@@ -31,10 +31,9 @@ from __future__ import annotations
 
 import warp as wp
 
-from .kernels_space import (Plates, Space, Walls, image_shift, image_valid, pair_in_reach, plate_blocks,
-                            plate_ghost_seen, plate_side_sees, wall_in_reach, walls_near, wrap_periodic)
+from .kernels_space import (Plates, Space, Walls, image_shift, image_valid, kernel_f, kernel_w, pair_in_reach,
+                            plate_blocks, plate_ghost_seen, plate_side_sees, wall_in_reach, walls_near, wrap_periodic)
 from .kernels_water import plate_crossed_normal
-from .smoothing import cubic_f, cubic_w
 
 wp.set_module_options({"enable_backward": False})
 
@@ -121,7 +120,7 @@ def soil_wall_porosity(
             if r < 2.0 * hab:
                 if not plate_side_sees(plates, tag, xs[s]):
                     continue
-                wgt = cubic_w(r, hab, space.norm, space.dim)
+                wgt = kernel_w(space, r, hab)
                 sw += wgt
                 sphi += wgt * cp.solid_volume * rhos[s] / cp.soil_mass
     nw = float(1.0)
@@ -173,7 +172,7 @@ def water_porosity(
             hab = 0.5 * (hi + hs[s])
             if not cross_in_reach(plates, q, xs[s], r2, hab):
                 continue
-            wk = cubic_w(wp.sqrt(r2), hab, space.norm, space.dim)
+            wk = kernel_w(space, wp.sqrt(r2), hab)
             phi += cp.solid_volume * wk
             wsum += (cp.soil_mass / rhos[s]) * wk
         if walls_near(walls, q):
@@ -186,7 +185,7 @@ def water_porosity(
                 hab = 0.5 * (hi + cp.h0)
                 if r2 >= 4.0 * hab * hab or not plate_ghost_seen(plates, walls.side[w], xi, walls.position[w]):
                     continue
-                wk = walls.volume * cubic_w(wp.sqrt(r2), hab, space.norm, space.dim)
+                wk = walls.volume * kernel_w(space, wp.sqrt(r2), hab)
                 phi += sol * wk
                 wsum += wk
     n_out[i] = wp.max(1.0 - phi, cp.n_min)
@@ -253,7 +252,7 @@ def soil_coupling(
             if not cross_in_reach(plates, q, x[a], r2, hab):
                 continue
             ma = mass[a]
-            wgt = cubic_w(wp.sqrt(r2), hab, space.norm, space.dim)
+            wgt = kernel_w(space, wp.sqrt(r2), hab)
             va = (ma / rho[a]) * wgt
             sa += va
             buoy += va * pore_grad[a]
@@ -268,7 +267,7 @@ def soil_coupling(
                 xw = water_walls.position[w]
                 if r2 >= 4.0 * hab * hab or not plate_ghost_seen(plates, water_walls.side[w], xi, xw):
                     continue
-                sw += water_walls.volume * cubic_w(wp.sqrt(r2), hab, space.norm, space.dim)
+                sw += water_walls.volume * kernel_w(space, wp.sqrt(r2), hab)
     if sw > 0.0 and sa > 0.0:
         buoy = buoy * (1.0 + sw / sa)
     As = acc_s[i] - buoy * (cp.solid_volume / cp.soil_mass)
@@ -323,7 +322,7 @@ def water_drag(
             hab = 0.5 * (hi + hs[b])
             if not cross_in_reach(plates, q, xs[b], r2, hab):
                 continue
-            wgt = (cp.soil_mass / rhos[b]) * cubic_w(wp.sqrt(r2), hab, space.norm, space.dim)
+            wgt = (cp.soil_mass / rhos[b]) * kernel_w(space, wp.sqrt(r2), hab)
             s += wgt * (ui - vs[b] - dt * acc_s[b])
         if walls_near(walls, q):
             for w in wp.hash_grid_query(walls.grid, q, space.radius):
@@ -334,7 +333,7 @@ def water_drag(
                 hab = 0.5 * (hi + cp.h0)
                 if r2 >= 4.0 * hab * hab or not plate_ghost_seen(plates, walls.side[w], xi, walls.position[w]):
                     continue
-                s += (walls.volume * cubic_w(wp.sqrt(r2), hab, space.norm, space.dim)) * (ui - walls.velocity[w])
+                s += (walls.volume * kernel_w(space, wp.sqrt(r2), hab)) * (ui - walls.velocity[w])
     acc[i] = ai - drag_chi(cp, n[i], weight[i], dt) * s
 
 
@@ -386,7 +385,7 @@ def pore_water_shift(
     xi = x[i]
     hi = h[i]
     gc = wp.vec3(0.0)
-    cs = (mass[i] / rho[i]) * cubic_w(0.0, hi, space.norm, space.dim)
+    cs = (mass[i] / rho[i]) * kernel_w(space, 0.0, hi)
     for img in range(space.image_count):
         sh = image_shift(space, xi, img)
         if not image_valid(sh):
@@ -399,16 +398,16 @@ def pore_water_shift(
             if j == i or not pair_in_reach(plates, q, x[j], r2, hab):
                 continue
             vj = mass[j] / rho[j]
-            gc += vj * cubic_f(wp.sqrt(r2), hab, space.norm, space.dim) * d
-            cs += vj * cubic_w(wp.sqrt(r2), hab, space.norm, space.dim)
+            gc += vj * kernel_f(space, wp.sqrt(r2), hab) * d
+            cs += vj * kernel_w(space, wp.sqrt(r2), hab)
         if walls_near(walls, q):
             for w in wp.hash_grid_query(walls.grid, q, space.radius):
                 d = q - walls.position[w]
                 r2 = wp.dot(d, d)
                 if not wall_in_reach(plates, walls.side[w], xi, walls.position[w], r2, hi):
                     continue
-                gc += walls.volume * cubic_f(wp.sqrt(r2), hi, space.norm, space.dim) * d
-                cs += walls.volume * cubic_w(wp.sqrt(r2), hi, space.norm, space.dim)
+                gc += walls.volume * kernel_f(space, wp.sqrt(r2), hi) * d
+                cs += walls.volume * kernel_w(space, wp.sqrt(r2), hi)
     full = wp.clamp((cs - 0.90) / 0.07, 0.0, 1.0)  # 0 where the support is cut (free surface, air)
     dr = (-coef * full * hi * wp.length(v[i]) * float(dt_arr[0])) * gc
     lr = wp.length(dr)

@@ -10,8 +10,7 @@ from __future__ import annotations
 
 import warp as wp
 
-from .kernels_space import Plates, Space, image_shift, image_valid, pair_in_reach
-from .smoothing import cubic_f
+from .kernels_space import Plates, Space, image_shift, image_valid, kernel_f, pair_in_reach
 
 wp.set_module_options({"enable_backward": False})
 
@@ -65,7 +64,7 @@ def interface_rate(
             hab = 0.5 * (hi + h_b[j])
             if not pair_in_reach(plates, q, x_b[j], r2, hab):
                 continue
-            gw = ((m_b[j] / rho_b[j]) * cubic_f(wp.sqrt(r2), hab, space.norm, space.dim)) * d  # V_b grad W
+            gw = ((m_b[j] / rho_b[j]) * kernel_f(space, wp.sqrt(r2), hab)) * d  # V_b grad W
             s += wp.dot(vi - v_b[j], gw)
             n += gw
     drho_a[i] = drho_a[i] + rho_a[i] * s
@@ -148,7 +147,7 @@ def interface_force(
             hab = 0.5 * (hi + h_b[j])
             if not pair_in_reach(plates, q, x_b[j], r2, hab):
                 continue
-            f = cubic_f(wp.sqrt(r2), hab, space.norm, space.dim)
+            f = kernel_f(space, wp.sqrt(r2), hab)
             rj = rho_b[j]
             vol = m_b[j] / rj
             pj = p_b[j]
@@ -188,7 +187,7 @@ def _curvature_sums(space: Space, plates: Plates, q: wp.vec3, hi: float, nha: wp
         nhb = _unit_if_reliable(nrm[j], threshold)
         if wp.length_sq(nhb) == 0.0:
             continue
-        vf = m[j] / rho[j] * cubic_f(wp.sqrt(r2), hab, space.norm, space.dim)
+        vf = m[j] / rho[j] * kernel_f(space, wp.sqrt(r2), hab)
         num += vf * wp.dot(nhb - nha, d)
         den += vf * r2
     return wp.vec2(num, den)

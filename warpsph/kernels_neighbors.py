@@ -10,8 +10,7 @@ from __future__ import annotations
 
 import warp as wp
 
-from .kernels_space import Plates, Space, image_shift, image_valid, plate_blocks
-from .smoothing import cubic_w
+from .kernels_space import Plates, Space, image_shift, image_valid, kernel_w, plate_blocks
 
 wp.set_module_options({"enable_backward": False})
 
@@ -85,7 +84,7 @@ def interpolate(
                 if plates.count > 0:
                     if plate_blocks(plates, q, src_x[b]):
                         continue
-                k = src_volume[b] * cubic_w(r, h, space.norm, space.dim)
+                k = src_volume[b] * kernel_w(space, r, h)
                 s += k * src_value[b]
                 w += k
     value[a] = s

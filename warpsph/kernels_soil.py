@@ -10,9 +10,8 @@ from __future__ import annotations
 import warp as wp
 
 from .kernels_constitutive import SoilLaw, jaumann_elastic_trial, plastic_increment, return_map
-from .kernels_space import (Plates, Space, Walls, image_shift, image_valid, pair_in_reach, plate_side_sees,
-                            wall_in_reach, walls_near)
-from .smoothing import cubic_f, cubic_w
+from .kernels_space import (Plates, Space, Walls, image_shift, image_valid, kernel_f, kernel_w, pair_in_reach,
+                            plate_side_sees, wall_in_reach, walls_near)
 
 wp.set_module_options({"enable_backward": False})
 
@@ -89,7 +88,7 @@ def soil_rates_and_stress(
             hab = 0.5 * (hi + h[j])
             if not pair_in_reach(plates, q, x[j], r2, hab):
                 continue
-            gw = cubic_f(wp.sqrt(r2), hab, space.norm, space.dim) * d
+            gw = kernel_f(space, wp.sqrt(r2), hab) * d
             L += (m / rho[j]) * wp.outer(v[j] - vi, gw)
             dr += m * wp.dot(vi - v[j], gw)
         if walls_near(walls, q):
@@ -99,7 +98,7 @@ def soil_rates_and_stress(
                 hab = 0.5 * (hi + soil.h0)
                 if not wall_in_reach(plates, walls.side[w], xi, walls.position[w], r2, hab):
                     continue
-                gw = cubic_f(wp.sqrt(r2), hab, space.norm, space.dim) * d
+                gw = kernel_f(space, wp.sqrt(r2), hab) * d
                 L += walls.volume * wp.outer(walls.ghost_velocity[w] - vi, gw)
                 dr += soil.rho0 * walls.volume * wp.dot(vi - walls.velocity[w], gw)
     eps_dot = 0.5 * (L + wp.transpose(L))
@@ -193,7 +192,7 @@ def soil_wall_ghosts(
             if r < 2.0 * hab:
                 if not plate_side_sees(plates, tag, x[f]):
                     continue
-                wgt = cubic_w(r, hab, space.norm, space.dim)
+                wgt = kernel_w(space, r, hab)
                 sw += wgt
                 ss += wgt * sigma[f]
                 sr += (rho[f] * wgt) * d
@@ -290,7 +289,7 @@ def soil_momentum(
     use_art = soil.art_eps > 0.0
     a = wp.vec3(0.0)
     sd = wp.mat33(0.0)
-    shep = (m / rhoi) * cubic_w(0.0, hi, space.norm, space.dim)  # the particle's own share
+    shep = (m / rhoi) * kernel_w(space, 0.0, hi)  # the particle's own share
     zeta = soil.diffusion * soil.c0
     sig_a = sigma[i]
     G0 = wp.mat33(0.0)
@@ -310,7 +309,7 @@ def soil_momentum(
                 continue
             rhoj = rho[j]
             r = wp.sqrt(r2)
-            gw = cubic_f(r, hab, space.norm, space.dim) * d
+            gw = kernel_f(space, r, hab) * d
             T = si + sigma[j] * (1.0 / (rhoj * rhoj))
             vab = vi - v[j]
             vr = wp.dot(vab, d)
@@ -318,7 +317,7 @@ def soil_momentum(
                 mu_ab = hab * vr / (r2 + 0.01 * hab * hab)
                 T = T + (soil.alpha * soil.c0 * mu_ab / (0.5 * (rhoi + rhoj))) * wp.identity(n=3, dtype=float)
             if use_art:
-                fab = wp.pow(cubic_w(r, hab, space.norm, space.dim) * soil.inv_w_dx, soil.art_n)
+                fab = wp.pow(kernel_w(space, r, hab) * soil.inv_w_dx, soil.art_n)
                 T = T + fab * (ri + art[j])
             a += m * (T * gw)
             if zeta > 0.0:
@@ -330,7 +329,7 @@ def soil_momentum(
                     corr += 0.5 * (gz[i] + gz[j]) * d[2]
                 vb = m / rhoj
                 sd += (zeta * hab * 2.0 * xgw * vb) * (dtau - corr)
-                shep += vb * cubic_w(r, hab, space.norm, space.dim)
+                shep += vb * kernel_w(space, r, hab)
                 G0 -= (vb * gw[0]) * dtau
                 G1 -= (vb * gw[1]) * dtau
                 G2 -= (vb * gw[2]) * dtau
@@ -343,7 +342,7 @@ def soil_momentum(
                 if not wall_in_reach(plates, walls.side[w], xi, walls.position[w], r2, hab):
                     continue
                 rhow = walls.density[w]
-                gw = cubic_f(wp.sqrt(r2), hab, space.norm, space.dim) * d
+                gw = kernel_f(space, wp.sqrt(r2), hab) * d
                 T = si + walls.stress[w] * (1.0 / (rhow * rhow))
                 vab = vi - walls.ghost_velocity[w]
                 vr = wp.dot(vab, d)
@@ -359,7 +358,7 @@ def soil_momentum(
                     corr = gx[i] * d[0] + gy[i] * d[1] + gz[i] * d[2]  # a ghost carries the particle's gradient
                     vw = walls.volume
                     sd += (zeta * hab * 2.0 * xgw * vw) * (dtau - corr)
-                    shep += vw * cubic_w(r, hab, space.norm, space.dim)
+                    shep += vw * kernel_w(space, r, hab)
                     G0 -= (vw * gw[0]) * dtau
                     G1 -= (vw * gw[1]) * dtau
                     G2 -= (vw * gw[2]) * dtau

@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import warp as wp
 
+from .smoothing import cubic_f, cubic_w, wendland_f, wendland_w
+
 wp.set_module_options({"enable_backward": False})
 
 
@@ -22,7 +24,8 @@ class Space:
     """Geometry of the particle space, read by every neighbour loop."""
 
     dim: int  # 2 or 3
-    norm: float  # C_d of the cubic B-spline
+    kind: int  # smoothing function: index into smoothing.KERNELS (0 cubic B-spline, 1 Wendland C2)
+    norm: float  # its normalisation C_d (smoothing.kernel_norm)
     radius: float  # neighbour search radius = support 2h (of the largest h) [m]
     lo: wp.vec3  # domain lower corner [m]
     length: wp.vec3  # domain extent along each axis [m]
@@ -41,6 +44,22 @@ class Plates:
     half: wp.array(dtype=float)  # half the thickness [m]
     count: int
     planar: int  # 1 in 2-D: the b-range is not checked
+
+
+@wp.func
+def kernel_w(space: Space, r: float, h: float) -> float:
+    """W(r, h) of the run's smoothing function (smoothing.py: cubic B-spline or Wendland C2)."""
+    if space.kind == 1:
+        return wendland_w(r, h, space.norm, space.dim)
+    return cubic_w(r, h, space.norm, space.dim)
+
+
+@wp.func
+def kernel_f(space: Space, r: float, h: float) -> float:
+    """F(r, h) = (1/r) dW/dr of the run's smoothing function, so grad_a W_ab = x_ab F."""
+    if space.kind == 1:
+        return wendland_f(r, h, space.norm, space.dim)
+    return cubic_f(r, h, space.norm, space.dim)
 
 
 @wp.func

@@ -10,9 +10,8 @@ from __future__ import annotations
 
 import warp as wp
 
-from .kernels_space import (Plates, Space, Walls, image_shift, image_valid, pair_in_reach, plate_blocks,
-                            plate_ghost_seen, plate_side_sees, wall_in_reach, walls_near, wrap_periodic)
-from .smoothing import cubic_f, cubic_w
+from .kernels_space import (Plates, Space, Walls, image_shift, image_valid, kernel_f, kernel_w, pair_in_reach,
+                            plate_blocks, plate_ghost_seen, plate_side_sees, wall_in_reach, walls_near, wrap_periodic)
 
 wp.set_module_options({"enable_backward": False})
 
@@ -211,7 +210,7 @@ def water_density_gradient(
             hab = 0.5 * (hi + h[j])
             if r2 <= 0.0 or not pair_in_reach(plates, q, x[j], r2, hab):
                 continue
-            fv = cubic_f(wp.sqrt(r2), hab, space.norm, space.dim) * mass[j] / rho[j]
+            fv = kernel_f(space, wp.sqrt(r2), hab) * mass[j] / rho[j]
             mom -= fv * wp.outer(d, d)
             g += (fv * (rho[j] / poro[j] - rsi)) * d
     grad_out[i] = moment_solve(mom, g, space.dim, (wat.rho0 / (wat.c0 * wat.c0)) * wat.gravity)
@@ -277,7 +276,7 @@ def water_continuity(
             hab = 0.5 * (hi + h[j])
             if not pair_in_reach(plates, q, x[j], r2, hab):
                 continue
-            f = cubic_f(wp.sqrt(r2), hab, space.norm, space.dim)
+            f = kernel_f(space, wp.sqrt(r2), hab)
             mj = mass[j]
             dr += mj * wp.dot(vi - v[j], f * d)
             if diff > 0.0:
@@ -294,7 +293,7 @@ def water_continuity(
                 hab = 0.5 * (hi + wat.h0)
                 if not wall_in_reach(plates, walls.side[w], xi, walls.position[w], r2, hab):
                     continue
-                f = cubic_f(wp.sqrt(r2), hab, space.norm, space.dim)
+                f = kernel_f(space, wp.sqrt(r2), hab)
                 dr += walls.porosity[w] * wat.rho0 * walls.volume * wp.dot(vi - walls.velocity[w], f * d)
     drho_out[i] = dr
 
@@ -360,7 +359,7 @@ def water_density_summation(
                 if plates.count > 0:
                     if plate_blocks(plates, q, x[j]):
                         continue
-                s += mass[j] * cubic_w(r, hab, space.norm, space.dim)
+                s += mass[j] * kernel_w(space, r, hab)
         if walls_near(walls, q):
             for w in wp.hash_grid_query(walls.grid, q, space.radius):
                 d = q - walls.position[w]
@@ -368,7 +367,7 @@ def water_density_summation(
                 hab = 0.5 * (hi + wat.h0)
                 if r < 2.0 * hab:
                     if plate_ghost_seen(plates, walls.side[w], xi, walls.position[w]):
-                        s += walls.porosity[w] * wat.rho0 * walls.volume * cubic_w(r, hab, space.norm, space.dim)
+                        s += walls.porosity[w] * wat.rho0 * walls.volume * kernel_w(space, r, hab)
     rho_out[i] = s
     p_out[i] = tait_pressure(s / poro[i], wat)
     if wat.variable_h != 0:
@@ -431,7 +430,7 @@ def water_wall_ghosts(
             if r < 2.0 * hab:
                 if not plate_side_sees(plates, tag, x[f]):
                     continue
-                wgt = cubic_w(r, hab, space.norm, space.dim)
+                wgt = kernel_w(space, r, hab)
                 sw += wgt
                 sp += p[f] * wgt
                 sr += (rho[f] / poro[f] * wgt) * d
@@ -550,7 +549,7 @@ def water_momentum(
                 continue
             rhoj = rho[j]
             m = mass[j]
-            f = cubic_f(wp.sqrt(r2), hab, space.norm, space.dim)
+            f = kernel_f(space, wp.sqrt(r2), hab)
             gw = f * d
             vab = vi - v[j]
             eta = 0.01 * hab * hab
@@ -580,7 +579,7 @@ def water_momentum(
                     continue
                 rhow = walls.density[w]
                 mw = rhow * walls.volume
-                f = cubic_f(wp.sqrt(r2), hab, space.norm, space.dim)
+                f = kernel_f(space, wp.sqrt(r2), hab)
                 gw = f * d
                 eta = 0.01 * hab * hab
                 xgw = r2 * f / (r2 + eta)

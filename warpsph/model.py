@@ -78,6 +78,7 @@ class Model:
     dim: int
     dx: float
     h_factor: float
+    kernel: str  # smoothing function (smoothing.KERNELS); space.kind is its index
     gravity: np.ndarray  # (3,)
     domain_lo: np.ndarray  # (3,)
     domain_hi: np.ndarray  # (3,)

@@ -15,8 +15,22 @@ R^d is 1 (paper eq. 2). The gradient is grad_a W_ab = x_ab * F(r, h) with
 
 which is finite at r = 0 (no division by zero in a kernel).
 
-The ``@wp.func`` versions take the normalisation ``norm = C_d`` and the
-dimension; :func:`cubic_norm` gives ``C_d`` on the host. NumPy versions
+Wendland C2 (Wendland 1995; Dehnen & Aly 2012, table 1), the same support 2h,
+q = r/h, u = 1 - q/2:
+
+    W = A_d / h^d * u^4 (1 + 2 q)      (2-D, 3-D),   A_2 = 7/(4 pi), A_3 = 21/(16 pi)
+    W = A_1 / h   * u^3 (1 + 3 q/2)    (1-D),        A_1 = 5/8
+    F = (1/r) dW/dr = -5 A_d u^3 / h^(d+2)   (2-D, 3-D);   -3 A_1 u^2 / h^3 (1-D)
+
+Its Fourier transform is positive, so it has no pairing (compressive) instability
+(Dehnen & Aly 2012, section 3.3): the cubic B-spline's W'' < 0 for r < 2h/3 makes
+a pair there attract under a positive pressure (Swegle, Hicks & Attaway 1995;
+``benchmarks/pairing.py``). ``solver.kernel`` picks one for a run; every
+neighbour loop calls ``kernel_w`` / ``kernel_f`` of :mod:`warpsph.kernels_space`,
+which branch on ``Space.kind`` (:data:`KERNELS` order).
+
+The ``@wp.func`` versions take the normalisation ``norm = C_d`` (``A_d``) and the
+dimension; :func:`kernel_norm` gives it on the host. NumPy versions
 (``*_np``) exist for tests and host-side post-processing.
 """
 
@@ -30,6 +44,9 @@ import warp as wp
 SUPPORT = 2.0
 """Support radius in units of h: W(r, h) = 0 for r >= 2h."""
 
+KERNELS = ("cubic", "wendland-c2")
+"""The smoothing functions by name; Space.kind is the index into this tuple."""
+
 
 def cubic_norm(dim: int) -> float:
     """C_d of the cubic B-spline (paper eq. 3) for dim = 1, 2 or 3."""
@@ -40,6 +57,29 @@ def cubic_norm(dim: int) -> float:
     if dim == 3:
         return 3.0 / (2.0 * math.pi)
     raise ValueError(f"dim = {dim}: must be 1, 2 or 3")
+
+
+def wendland_norm(dim: int) -> float:
+    """A_d of the Wendland C2 function (support 2h) for dim = 1, 2 or 3."""
+    if dim == 1:
+        return 5.0 / 8.0
+    if dim == 2:
+        return 7.0 / (4.0 * math.pi)
+    if dim == 3:
+        return 21.0 / (16.0 * math.pi)
+    raise ValueError(f"dim = {dim}: must be 1, 2 or 3")
+
+
+def kernel_index(kernel: str) -> int:
+    """Space.kind of a kernel name of :data:`KERNELS`."""
+    if kernel not in KERNELS:
+        raise ValueError(f"kernel = {kernel!r}: must be one of {KERNELS}")
+    return KERNELS.index(kernel)
+
+
+def kernel_norm(kernel: str, dim: int) -> float:
+    """The normalisation C_d (cubic) or A_d (Wendland C2) of a kernel name."""
+    return (cubic_norm, wendland_norm)[kernel_index(kernel)](dim)
 
 
 @wp.func
@@ -79,6 +119,34 @@ def cubic_f(r: float, h: float, norm: float, dim: int) -> float:
     return norm * inv_h_pow(h, dim) * f / (h * h)
 
 
+@wp.func
+def wendland_w(r: float, h: float, norm: float, dim: int) -> float:
+    """Wendland C2 W(r, h), support 2h (Dehnen & Aly 2012); norm = A_d."""
+    q = r / h
+    f = float(0.0)
+    if q < 2.0:
+        u = 1.0 - 0.5 * q
+        if dim == 1:
+            f = u * u * u * (1.0 + 1.5 * q)
+        else:
+            f = u * u * u * u * (1.0 + 2.0 * q)
+    return norm * inv_h_pow(h, dim) * f
+
+
+@wp.func
+def wendland_f(r: float, h: float, norm: float, dim: int) -> float:
+    """F(r, h) = (1/r) dW/dr of the Wendland C2 function, finite at r = 0."""
+    q = r / h
+    f = float(0.0)
+    if q < 2.0:
+        u = 1.0 - 0.5 * q
+        if dim == 1:
+            f = -3.0 * u * u
+        else:
+            f = -5.0 * u * u * u
+    return norm * inv_h_pow(h, dim) * f / (h * h)
+
+
 def cubic_w_np(r, h: float, dim: int):
     """NumPy cubic B-spline W(r, h); r may be an array."""
     s = np.asarray(r, dtype=np.float64) / h
@@ -94,3 +162,29 @@ def cubic_f_np(r, h: float, dim: int):
         outer = -0.5 * (2.0 - np.minimum(s, 2.0)) ** 2 / np.where(s > 0, s, 1.0)
     f = np.where(s < 1.0, -2.0 + 1.5 * s, np.where(s < 2.0, outer, 0.0))
     return cubic_norm(dim) / h ** (dim + 2) * f
+
+
+def wendland_w_np(r, h: float, dim: int):
+    """NumPy Wendland C2 W(r, h); r may be an array."""
+    q = np.asarray(r, dtype=np.float64) / h
+    u = np.maximum(1.0 - 0.5 * q, 0.0)
+    f = u**3 * (1.0 + 1.5 * q) if dim == 1 else u**4 * (1.0 + 2.0 * q)
+    return wendland_norm(dim) / h**dim * f
+
+
+def wendland_f_np(r, h: float, dim: int):
+    """NumPy F(r, h) = (1/r) dW/dr of the Wendland C2 function."""
+    q = np.asarray(r, dtype=np.float64) / h
+    u = np.maximum(1.0 - 0.5 * q, 0.0)
+    f = -3.0 * u**2 if dim == 1 else -5.0 * u**3
+    return wendland_norm(dim) / h ** (dim + 2) * f
+
+
+def kernel_w_np(kernel: str, r, h: float, dim: int):
+    """NumPy W(r, h) of a kernel name of :data:`KERNELS`."""
+    return (cubic_w_np, wendland_w_np)[kernel_index(kernel)](r, h, dim)
+
+
+def kernel_f_np(kernel: str, r, h: float, dim: int):
+    """NumPy F(r, h) = (1/r) dW/dr of a kernel name of :data:`KERNELS`."""
+    return (cubic_f_np, wendland_f_np)[kernel_index(kernel)](r, h, dim)

@@ -20,7 +20,7 @@ from .kernels_constitutive import LAW_DRUCKER_PRAGER, LAW_ELASTIC, SoilLaw, druc
 from .kernels_space import Walls
 from .model import PHASE_SOIL, PHASE_WATER, Model, State
 from .neighbors import GridDescriptorGuard
-from .smoothing import cubic_w_np
+from .smoothing import kernel_w_np
 
 _GATHER = {wp.vec3: kc.gather_vec3, wp.float32: kc.gather_float, wp.int32: kc.gather_int, wp.mat33: kc.gather_mat33}
 
@@ -252,7 +252,7 @@ class SoilLayerSolver(LayerSolver):
         p.alpha = mat.artificial_viscosity
         p.art_eps = mat.artificial_stress
         p.art_n = self.ART_STRESS_N
-        p.inv_w_dx = 1.0 / float(cubic_w_np(model.dx, h0, model.dim))
+        p.inv_w_dx = 1.0 / float(kernel_w_np(model.kernel, model.dx, h0, model.dim))
         p.damping = mat.damping * np.sqrt(mat.youngs_modulus / (mat.particle_density * h0 * h0))
         p.diffusion = mat.stress_diffusion
         g = np.asarray(model.gravity, float)

@@ -1,0 +1,144 @@
+"""The Wendland C2 smoothing function (warpsph/smoothing.py) against its definition, and the
+run-time kernel choice (``solver.kernel``, ``Space.kind``).
+
+Reference (Wendland 1995; Dehnen & Aly 2012, table 1), support 2h, q = r/h, u = 1 - q/2:
+
+    W = A_d / h^d u^4 (1 + 2q)   (d = 2, 3),   W = A_1 / h u^3 (1 + 3q/2)   (d = 1)
+    A_1 = 5/8, A_2 = 7/(4 pi), A_3 = 21/(16 pi);   F = (1/r) dW/dr.
+
+The @wp.func versions run in float32: ROUND_WP = 2e-6 in units of A_d/h^d (W) and
+A_d/h^(d+2) (F), as for the cubic B-spline (tests/test_smoothing.py).
+"""
+
+import math
+
+import numpy as np
+import pytest
+import warp as wp
+from scipy import integrate, special
+
+from warpsph.builder import ModelBuilder
+from warpsph.config import ConfigError, MaterialWater, SolverConfig
+from warpsph.params import from_dict
+from warpsph.kernels_space import Space, kernel_f, kernel_w
+from warpsph.smoothing import (KERNELS, cubic_f_np, cubic_norm, cubic_w_np, kernel_index, kernel_norm, wendland_f_np,
+                               wendland_norm, wendland_w_np)
+
+wp.set_module_options({"enable_backward": False})
+
+ROUND_WP = 2e-6
+DIMS = [1, 2, 3]
+SOLID_ANGLE = {1: 2.0, 2: 2.0 * math.pi, 3: 4.0 * math.pi}
+
+
+@wp.kernel
+def eval_space(space: Space, r: wp.array(dtype=float), h: float, w: wp.array(dtype=float), f: wp.array(dtype=float)):
+    i = wp.tid()
+    w[i] = kernel_w(space, r[i], h)
+    f[i] = kernel_f(space, r[i], h)
+
+
+def evaluate(kernel: str, r, h: float, dim: int, device="cpu"):
+    """(W, F) through Space.kind dispatch, the way every neighbour loop calls them."""
+    space = Space()
+    space.dim = dim
+    space.kind = kernel_index(kernel)
+    space.norm = kernel_norm(kernel, dim)
+    ra = wp.array(np.asarray(r, np.float32), dtype=float, device=device)
+    w = wp.zeros(ra.shape[0], dtype=float, device=device)
+    f = wp.zeros(ra.shape[0], dtype=float, device=device)
+    wp.launch(eval_space, dim=ra.shape[0], inputs=[space, ra, float(h)], outputs=[w, f], device=device)
+    return w.numpy().astype(np.float64), f.numpy().astype(np.float64)
+
+
+@pytest.mark.parametrize("dim", DIMS)
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_dispatch_matches_numpy(kernel, dim):
+    """kernel_w / kernel_f with Space.kind give the NumPy float64 formula of that kernel on [0, 3h]
+    to float32 rounding (a wrong kind, norm or branch is off by O(1) in these units)."""
+    h = 0.7
+    ref_w, ref_f = {"cubic": (cubic_w_np, cubic_f_np), "wendland-c2": (wendland_w_np, wendland_f_np)}[kernel]
+    c = kernel_norm(kernel, dim)
+    r = np.linspace(0.0, 3.0 * h, 2001).astype(np.float32).astype(np.float64)
+    w, f = evaluate(kernel, r, h, dim)
+    np.testing.assert_allclose(w, ref_w(r, h, dim), rtol=0, atol=ROUND_WP * c / h**dim)
+    np.testing.assert_allclose(f, ref_f(r, h, dim), rtol=0, atol=ROUND_WP * c / h ** (dim + 2))
+
+
+@pytest.mark.parametrize("dim", DIMS)
+def test_wendland_normalisation(dim):
+    """int W dV = 1 and int x_k d_k W dV = -1 (by parts; radially (1/d) r^2 F), by scipy quad on the
+    single polynomial piece [0, 2h]: exact up to its ~1e-15 error estimate; bound 1e-12."""
+    h = 1.3
+    om = SOLID_ANGLE[dim]
+    val, err = integrate.quad(lambda r: om * r ** (dim - 1) * wendland_w_np(r, h, dim), 0.0, 2.0 * h)
+    assert err < 1e-12 and abs(val - 1.0) < 1e-12, val
+    mom, err = integrate.quad(lambda r: om * r ** (dim + 1) * wendland_f_np(r, h, dim) / dim, 0.0, 2.0 * h)
+    assert err < 1e-12 and abs(mom + 1.0) < 1e-12, mom
+
+
+@pytest.mark.parametrize("dim", DIMS)
+def test_wendland_gradient_is_finite_difference(dim):
+    """r F equals the central difference of W (float64, step 1e-4 h): truncation (d/h)^2/6 max|f'''|
+    with |f'''| <= 15 in units A_d/h^(d+1) -> 2.5e-8, rounding 1e-12/1e-4; bound 1e-7."""
+    h = 0.2
+    d = 1e-4 * h
+    r = np.linspace(0.0, 2.2 * h, 221)
+    fd = (wendland_w_np(r + d, h, dim) - wendland_w_np(np.abs(r - d), h, dim)) / (2 * d)
+    err = np.abs(r * wendland_f_np(r, h, dim) - fd) * h ** (dim + 1) / wendland_norm(dim)
+    assert err.max() < 1e-7, err.max()
+
+
+@pytest.mark.parametrize("dim", DIMS)
+def test_wendland_sign_and_support(dim):
+    """W > 0 and F < 0 on [0, 2h), W = F = 0 from 2h on (float32 dispatch)."""
+    h = 0.05
+    w, f = evaluate("wendland-c2", np.linspace(0.0, 2.0 * h * (1 - 1e-3), 1001), h, dim)
+    assert np.all(w > 0.0) and np.all(f < 0.0)
+    w, f = evaluate("wendland-c2", np.linspace(2.0 * h, 10.0 * h, 200), h, dim)
+    assert np.all(w == 0.0) and np.all(f == 0.0)
+
+
+def hankel_2d(w_np, h: float, k: float) -> float:
+    """2-D Fourier transform of a radial W: What(k) = 2 pi int_0^2h W(r) J0(k r) r dr."""
+    val, _ = integrate.quad(lambda r: 2.0 * math.pi * r * w_np(r, h, 2) * special.j0(k * r), 0.0, 2.0 * h,
+                            limit=400)
+    return val
+
+
+def test_fourier_transform_sign_decides_pairing():
+    """Dehnen & Aly (2012, section 3.3): a kernel whose Fourier transform goes negative has a pairing
+    instability; Wendland functions' transforms are positive. In 2-D at h = 1: the cubic B-spline's
+    transform goes negative (measured min -6.4e-4 of What(0) = 1, at k h = 7.35; bound -1e-4), the
+    Wendland C2 transform stays > 0 on k h in (0, 25] (it decays as (kh)^-5: measured 7.6e-6 at the
+    end; bound 1e-9, far above quad's rounding, ~1e-12)."""
+    ks = np.linspace(0.05, 25.0, 500)
+    cub = np.array([hankel_2d(cubic_w_np, 1.0, k) for k in ks])
+    wen = np.array([hankel_2d(wendland_w_np, 1.0, k) for k in ks])
+    assert abs(hankel_2d(wendland_w_np, 1.0, 0.0) - 1.0) < 1e-12
+    assert cub.min() < -1e-4, cub.min()  # it changes sign: the bound is not rounding
+    assert wen.min() > 1e-9, wen.min()
+
+
+def test_wendland_is_the_cubic_scale():
+    """Both kernels carry the same support 2h and unit mass; their norms differ (A_2 = 7/(4 pi)
+    against C_2 = 15/(7 pi)), so a Space with the wrong norm would fail test_dispatch_matches_numpy."""
+    assert kernel_norm("cubic", 2) == cubic_norm(2)
+    assert abs(wendland_norm(2) - 7.0 / (4.0 * math.pi)) < 1e-15
+    assert abs(wendland_norm(2) - cubic_norm(2)) > 0.1 * cubic_norm(2)
+
+
+def test_solver_kernel_is_validated():
+    """solver.kernel in a scene is checked when read, naming the field and the allowed values; the
+    builder refuses an unknown name too, and a built model's Space carries the kernel's index."""
+    assert from_dict(SolverConfig, {"dx": 0.01, "kernel": "wendland-c2"}, "solver").kernel == "wendland-c2"
+    with pytest.raises(ConfigError, match=r"solver\.kernel = 'gaussian'.*wendland-c2"):
+        from_dict(SolverConfig, {"dx": 0.01, "kernel": "gaussian"}, "solver")
+    with pytest.raises(ConfigError, match="kernel = 'gaussian'"):
+        ModelBuilder(2, 0.01, [0, 0], [1, 1], kernel="gaussian")
+    b = ModelBuilder(2, 0.1, [0, 0], [1, 1], kernel="wendland-c2")
+    b.add_water(MaterialWater(density=1000.0, sound_speed=20.0))
+    b.add_block("water", [0.0, 0.0], [0.5, 0.5])
+    model = b.finalize("cpu")
+    assert model.kernel == "wendland-c2" and model.space.kind == 1
+    assert model.space.norm == pytest.approx(wendland_norm(2))
