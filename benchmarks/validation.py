@@ -2,6 +2,7 @@
 
     python benchmarks/validation.py --device cpu  [--cases poiseuille hydrostatic dam-break still-water]
     python benchmarks/validation.py --device cuda:0 --large
+    python benchmarks/validation.py --kernel wendland-c2 --h-factor 1.6   (every case with that kernel and h)
 
 Prints one markdown table per case (resolution, particles, steps, wall time,
 errors, device) and writes JSON plus the dam-break wall-pressure series under
@@ -22,14 +23,17 @@ import warp as wp
 import warpsph
 from warpsph import analysis as A
 from warpsph.simulation import Simulation
+from warpsph.smoothing import KERNELS
 from warpsph.solver import InstabilityError
 
 G = 9.81
+SOLVER: dict = {}
+"""Solver fields set on every case's scene (main's --kernel and --h-factor)."""
 
 
 def _sim(name, device, **solver):
     sc = warpsph.builtin_scene(name)
-    for k, v in solver.items():
+    for k, v in {**SOLVER, **solver}.items():
         setattr(sc.solver, k, v)
     t0 = time.perf_counter()
     sim = Simulation(sc, device)
@@ -145,7 +149,11 @@ def main(argv=None):
     ap.add_argument("--cases", nargs="+", default=["poiseuille", "hydrostatic", "dam-break", "still-water"])
     ap.add_argument("--large", action="store_true", help="GPU sizes (one more resolution, 1e5 still-water steps)")
     ap.add_argument("--out", default="benchmarks/out")
+    ap.add_argument("--kernel", default=None, choices=KERNELS, help="solver.kernel for every case (default: the scenes')")
+    ap.add_argument("--h-factor", type=float, default=None, help="solver.h_factor for every case")
     args = ap.parse_args(argv)
+    SOLVER.clear()
+    SOLVER.update({k: v for k, v in (("kernel", args.kernel), ("h_factor", args.h_factor)) if v is not None})
     wp.config.log_level = wp.LOG_WARNING
     wp.init()
     os.makedirs(args.out, exist_ok=True)
@@ -166,7 +174,7 @@ def main(argv=None):
             results[name] = [dict(error=str(exc))]
         print(table(name, results[name], dname), flush=True)
         with open(os.path.join(args.out, "validation.json"), "w") as fh:
-            json.dump({"device": dname, "results": results}, fh, indent=1)
+            json.dump({"device": dname, "solver": SOLVER, "results": results}, fh, indent=1)
 
 
 if __name__ == "__main__":

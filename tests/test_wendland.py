@@ -142,3 +142,40 @@ def test_solver_kernel_is_validated():
     model = b.finalize("cpu")
     assert model.kernel == "wendland-c2" and model.space.kind == 1
     assert model.space.norm == pytest.approx(wendland_norm(2))
+
+
+def _poiseuille_centre_excess(kernel: str, h_factor: float, n: int = 20) -> float:
+    """Relative excess of u_x over the series solution in the middle fifth of the channel at t = 1 s
+    (steady: 10 L^2/(pi^2 nu)), for the built-in poiseuille scene at dx = L/n."""
+    import warpsph
+    from warpsph import analysis as A
+    from warpsph.simulation import Simulation
+
+    sc = warpsph.builtin_scene("poiseuille")
+    sc.solver.dx, sc.solver.h_factor, sc.solver.kernel = 1e-3 / n, h_factor, kernel
+    sim = Simulation(sc, "cpu")
+    sim.advance_to(1.0)
+    f = sim.frame().layers["water"]
+    y, u = f["position"][:, 1], f["velocity"][:, 0]
+    mid = np.abs(y - 5e-4) < 1e-4
+    return float(np.mean(u[mid] / A.poiseuille_velocity(y[mid], 1.0) - 1.0))
+
+
+def test_poiseuille_floor_is_the_laplacian_lattice_gain():
+    """At fixed h/dx the steady Poiseuille error does not vanish with dx: the Morris operator on a
+    lattice has a gain G (smoothing.lattice_laplacian_gain, with eta^2 = 0.01 h^2), so the flow runs
+    at 1/G of its speed. Measured centre excess at n = 20 (n = 40) against 1/G - 1:
+    cubic 1.3 dx 0.49 % (0.18 %) / 0.02 %; cubic 1.6 dx 2.27 % (1.93 %) / 1.88 %;
+    Wendland 1.3 dx 4.33 % (4.01 %) / 3.88 %; Wendland 1.6 dx 2.18 % (1.84 %) / 1.75 %. What is
+    left, 0.39-0.47 % at n = 20 and 0.03-0.16 % at n = 40, falls with dx. Test: each case's excess
+    minus 1/G - 1 equals the cubic h = 1.3 dx case's within 0.15 % (the spread of that remainder at
+    n = 20 is 0.09 %); a gain off by a factor of two in (1 - G) fails by >= 0.9 %."""
+    from warpsph.smoothing import lattice_laplacian_gain
+
+    def rest(kernel, hf):
+        return _poiseuille_centre_excess(kernel, hf) - (1.0 / lattice_laplacian_gain(kernel, hf) - 1.0)
+
+    base = rest("cubic", 1.3)
+    assert 0.0 < base < 0.006, base  # the discretisation's own part at n = 20 (measured 0.47 %)
+    for kernel, hf in (("cubic", 1.6), ("wendland-c2", 1.3), ("wendland-c2", 1.6)):
+        assert abs(rest(kernel, hf) - base) < 0.0015, (kernel, hf, rest(kernel, hf), base)

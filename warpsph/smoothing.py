@@ -180,6 +180,23 @@ def wendland_f_np(r, h: float, dim: int):
     return wendland_norm(dim) / h ** (dim + 2) * f
 
 
+def lattice_laplacian_gain(kernel: str, h_factor: float, dim: int = 2, eta2: float = 0.01) -> float:
+    """Gain of the Morris viscous operator 2 sum_b V_b (x_ab . grad W_ab)/(r^2 + eta^2) u_ab on a
+    full square (cubic) lattice of spacing 1: its value for u = y^2 over the exact Laplacian 2,
+
+        G = -sum_b y_b^2 F(r_b) r_b^2 / (r_b^2 + eta2 h^2),   h = h_factor,
+
+    with eta^2 = 0.01 h^2 as in the solver (kernels_water). A steady viscous flow then runs at
+    1/G of its speed: the floor of the Poiseuille error at fixed h/dx (THEORY section 1; cubic,
+    h = 1.3 dx: G = 0.9998; h = 1.6 dx: 0.9815; Wendland C2 at 1.3 / 1.6 dx: 0.963 / 0.983)."""
+    n = int(math.ceil(SUPPORT * h_factor)) + 1
+    k = np.arange(-n, n + 1, dtype=np.float64)
+    axes = np.meshgrid(*([k] * dim), indexing="ij")
+    r2 = sum(a * a for a in axes)
+    f = kernel_f_np(kernel, np.sqrt(r2), h_factor, dim)
+    return float(-(axes[1] ** 2 * f * r2 / (r2 + eta2 * h_factor**2)).sum())
+
+
 def kernel_w_np(kernel: str, r, h: float, dim: int):
     """NumPy W(r, h) of a kernel name of :data:`KERNELS`."""
     return (cubic_w_np, wendland_w_np)[kernel_index(kernel)](r, h, dim)
