@@ -31,10 +31,9 @@ CASES = [
     ("same, nu x 3", "air", 100.0, 21.2132, 1470.0, 1.3, 0.03, "cubic"),
     ("bubble's heavy fluid", "water", 1000.0, 15.0, 1470.0, 1.3, 0.01, "cubic"),
     ("heavy fluid, p0 x 10", "water", 1000.0, 15.0, 14700.0, 1.3, 0.01, "cubic"),
-    ("light fluid, Wendland C2", "air", 100.0, 21.2132, 1470.0, 1.3, 0.01, "wendland-c2"),
-    ("same, Wendland C2, h = 1.6 dx", "air", 100.0, 21.2132, 1470.0, 1.6, 0.01, "wendland-c2"),
+    ("light fluid, Wendland C2, h = 1.6 dx", "air", 100.0, 21.2132, 1470.0, 1.6, 0.01, "wendland-c2"),
     ("same, Wendland C2, h = 2.0 dx", "air", 100.0, 21.2132, 1470.0, 2.0, 0.01, "wendland-c2"),
-    ("heavy fluid, p0 x 10, Wendland C2", "water", 1000.0, 15.0, 14700.0, 1.3, 0.01, "wendland-c2"),
+    ("heavy fluid, p0 x 10, Wendland C2, h = 1.6 dx", "water", 1000.0, 15.0, 14700.0, 1.6, 0.01, "wendland-c2"),
 ]
 
 

@@ -22,6 +22,7 @@ import warp as wp
 
 import warpsph
 from warpsph import analysis as A
+from warpsph.config import rechecked
 from warpsph.simulation import Simulation
 from warpsph.smoothing import KERNELS
 from warpsph.solver import InstabilityError
@@ -35,6 +36,7 @@ def _sim(name, device, **solver):
     sc = warpsph.builtin_scene(name)
     for k, v in {**SOLVER, **solver}.items():
         setattr(sc.solver, k, v)
+    sc = rechecked(sc)  # e.g. --h-factor out of range: the field and its range
     t0 = time.perf_counter()
     sim = Simulation(sc, device)
     return sc, sim, time.perf_counter() - t0

@@ -93,3 +93,7 @@ def test_rising_bubble_overrides_are_checked_before_any_kernel():
         rising_bubble(overrides={"air.surface_tension": "strong"})
     with pytest.raises(ConfigError, match=r"solver\.kernel = 'gaussian'"):
         rising_bubble(overrides={"solver.kernel": "gaussian"})
+    with pytest.raises(ConfigError, match=r"solver\.variable_h = 'no': must be a bool"):
+        rising_bubble(overrides={"solver.variable_h": "no"})
+    with pytest.raises(ConfigError, match=r"solver\.h_factor = 1\.3: must be >= 1\.5 with solver\.kernel"):
+        rising_bubble(overrides={"solver.kernel": "wendland-c2"})

@@ -32,12 +32,13 @@ def test_light_fluid_under_pressure_keeps_its_spacing():
     assert median > 0.7 and close == 0.0, (median, close)
 
 
-@pytest.mark.parametrize("case", ["light fluid, Wendland C2", "same, Wendland C2, h = 1.6 dx",
-                                  "heavy fluid, p0 x 10, Wendland C2"])
+@pytest.mark.parametrize("case", ["light fluid, Wendland C2, h = 1.6 dx", "same, Wendland C2, h = 2.0 dx",
+                                  "heavy fluid, p0 x 10, Wendland C2, h = 1.6 dx"])
 def test_wendland_kernel_holds_the_spacing_where_the_cubic_pairs(case):
     """The same boxes with solver.kernel = 'wendland-c2' (its Fourier transform is positive: no
-    pairing mode, Dehnen & Aly 2012). Their cubic twins read 0.43, 0.09 and 0.43 dx with 68-89 %
-    below dx/2; measured with Wendland C2: 1.00, 0.97, 1.00 dx and none below dx/2. Bound as
+    pairing mode, Dehnen & Aly 2012; h >= 1.5 dx, its smallest allowed). The cubic at 1.6 dx reads
+    0.09 dx with 89 % below dx/2, and at 1.3 dx 0.43 dx for the light fluid and for the heavy one at
+    10x the pressure. Measured with Wendland C2: see benchmarks/results/cpu_pairing_s18.md. Bound as
     above: median above 0.7 dx, no pair below dx/2."""
     row = next(c for c in pairing.CASES if c[0] == case)
     median, close, _ = pairing.run_case(*row[1:])

@@ -120,23 +120,50 @@ def test_fourier_transform_sign_decides_pairing():
     assert wen.min() > 1e-9, wen.min()
 
 
-def test_wendland_is_the_cubic_scale():
-    """Both kernels carry the same support 2h and unit mass; their norms differ (A_2 = 7/(4 pi)
-    against C_2 = 15/(7 pi)), so a Space with the wrong norm would fail test_dispatch_matches_numpy."""
-    assert kernel_norm("cubic", 2) == cubic_norm(2)
-    assert abs(wendland_norm(2) - 7.0 / (4.0 * math.pi)) < 1e-15
-    assert abs(wendland_norm(2) - cubic_norm(2)) > 0.1 * cubic_norm(2)
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_kernels_share_support_and_unit_mass_on_the_lattice(kernel):
+    """Both kernels vanish from 2h on and carry unit mass: on a 2-D lattice with h = 2 dx the sum
+    dx^2 sum_b W is 1 within the Poisson-summation error (measured 0.99996 cubic, 1.0012 Wendland;
+    bound 0.2 %), and W(2h) = 0. A norm swapped between them (A_2/C_2 = 0.82) fails by 18 %."""
+    h = 2.0
+    k = np.arange(-6, 7)
+    gx, gy = np.meshgrid(k, k)
+    w, _ = evaluate(kernel, np.hypot(gx, gy).ravel(), h, 2)
+    assert abs(w.sum() - 1.0) < 2e-3, w.sum()
+    w_edge, f_edge = evaluate(kernel, [2.0 * h, 2.0 * h * (1 + 1e-6)], h, 2)
+    assert np.all(w_edge == 0.0) and np.all(f_edge == 0.0)
+
+
+def test_every_neighbour_loop_goes_through_the_dispatch():
+    """No Warp kernel module calls cubic_w / cubic_f directly: each must use kernel_w / kernel_f, so
+    that solver.kernel reaches every layer (water, soil, coupling, interface, interpolation). Only
+    kernels_space.py, which defines the dispatch, names them."""
+    import re
+    from pathlib import Path
+
+    import warpsph
+
+    root = Path(warpsph.__file__).parent
+    for path in sorted(root.glob("kernels_*.py")):
+        if path.name == "kernels_space.py":
+            continue
+        direct = re.findall(r"\b(?:cubic|wendland)_[wf]\(", path.read_text())
+        assert not direct, (path.name, direct)
 
 
 def test_solver_kernel_is_validated():
     """solver.kernel in a scene is checked when read, naming the field and the allowed values; the
     builder refuses an unknown name too, and a built model's Space carries the kernel's index."""
-    assert from_dict(SolverConfig, {"dx": 0.01, "kernel": "wendland-c2"}, "solver").kernel == "wendland-c2"
+    assert from_dict(SolverConfig, {"dx": 0.01, "kernel": "wendland-c2", "h_factor": 1.6}, "solver").kernel == "wendland-c2"
     with pytest.raises(ConfigError, match=r"solver\.kernel = 'gaussian'.*wendland-c2"):
         from_dict(SolverConfig, {"dx": 0.01, "kernel": "gaussian"}, "solver")
     with pytest.raises(ConfigError, match="kernel = 'gaussian'"):
         ModelBuilder(2, 0.01, [0, 0], [1, 1], kernel="gaussian")
-    b = ModelBuilder(2, 0.1, [0, 0], [1, 1], kernel="wendland-c2")
+    with pytest.raises(ConfigError, match=r"solver\.h_factor = 1\.3: must be >= 1\.5"):
+        from_dict(SolverConfig, {"dx": 0.01, "kernel": "wendland-c2"}, "solver")
+    with pytest.raises(ConfigError, match=r"h_factor = 1\.3: must be >= 1\.5"):
+        ModelBuilder(2, 0.01, [0, 0], [1, 1], kernel="wendland-c2")
+    b = ModelBuilder(2, 0.1, [0, 0], [1, 1], h_factor=1.6, kernel="wendland-c2")
     b.add_water(MaterialWater(density=1000.0, sound_speed=20.0))
     b.add_block("water", [0.0, 0.0], [0.5, 0.5])
     model = b.finalize("cpu")
@@ -166,10 +193,10 @@ def test_poiseuille_floor_is_the_laplacian_lattice_gain():
     lattice has a gain G (smoothing.lattice_laplacian_gain, with eta^2 = 0.01 h^2), so the flow runs
     at 1/G of its speed. Measured centre excess at n = 20 (n = 40) against 1/G - 1:
     cubic 1.3 dx 0.49 % (0.18 %) / 0.02 %; cubic 1.6 dx 2.27 % (1.93 %) / 1.88 %;
-    Wendland 1.3 dx 4.33 % (4.01 %) / 3.88 %; Wendland 1.6 dx 2.18 % (1.84 %) / 1.75 %. What is
+    Wendland 1.6 dx 2.18 % (1.84 %) / 1.75 %; Wendland 2.0 dx 1.94 % (1.56 %) / 1.53 %. What is
     left, 0.39-0.47 % at n = 20 and 0.03-0.16 % at n = 40, falls with dx. Test: each case's excess
     minus 1/G - 1 equals the cubic h = 1.3 dx case's within 0.15 % (the spread of that remainder at
-    n = 20 is 0.09 %); a gain off by a factor of two in (1 - G) fails by >= 0.9 %."""
+    n = 20 is 0.09 %); a gain off by a factor of two in (1 - G) fails by >= 0.75 %."""
     from warpsph.smoothing import lattice_laplacian_gain
 
     def rest(kernel, hf):
@@ -177,5 +204,5 @@ def test_poiseuille_floor_is_the_laplacian_lattice_gain():
 
     base = rest("cubic", 1.3)
     assert 0.0 < base < 0.006, base  # the discretisation's own part at n = 20 (measured 0.47 %)
-    for kernel, hf in (("cubic", 1.6), ("wendland-c2", 1.3), ("wendland-c2", 1.6)):
+    for kernel, hf in (("cubic", 1.6), ("wendland-c2", 1.6), ("wendland-c2", 2.0)):
         assert abs(rest(kernel, hf) - base) < 0.0015, (kernel, hf, rest(kernel, hf), base)

@@ -211,8 +211,10 @@ def rising_bubble(dx: float = 0.025, t_end: float = 3.0, samples: int = 60, devi
             raise ConfigError(f"{key}: no such scene field (give section.field, e.g. air.surface_tension)")
         old = getattr(part, field)
         try:
+            if isinstance(old, bool):  # bool("false") is True: take the words only
+                value = {"true": True, "false": False}[str(value).lower()]
             setattr(part, field, type(old)(value) if old is not None else value)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, KeyError):
             from .params import ConfigError
 
             raise ConfigError(f"{key} = {value!r}: must be a {type(old).__name__} like its default {old!r}") from None

@@ -9,7 +9,7 @@ import numpy as np
 import warp as wp
 
 from . import geometry
-from .config import MaterialSoil, MaterialWater, Scene
+from .config import KERNEL_MIN_H, MaterialSoil, MaterialWater, Scene
 from .kernels_space import Plates, Space
 from .model import PHASE_AIR, PHASE_SOIL, PHASE_WATER, LayerModel, Model, WallModel
 from .params import ConfigError
@@ -46,6 +46,9 @@ class ModelBuilder:
             raise ConfigError(f"dim = {dim}: must be 2 or 3")
         if kernel not in KERNELS:
             raise ConfigError(f"kernel = {kernel!r}: must be one of {', '.join(KERNELS)}")
+        if h_factor < KERNEL_MIN_H.get(kernel, 0.0):
+            raise ConfigError(f"h_factor = {h_factor}: must be >= {KERNEL_MIN_H[kernel]} with kernel = {kernel!r} "
+                              f"(docs/THEORY.md section 1)")
         self.kernel = kernel
         self.dim = dim
         self.dx = float(dx)

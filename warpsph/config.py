@@ -50,6 +50,10 @@ class DomainConfig:
                 raise ConfigError(f"{path}.hi[{k}] = {b}: must be > {path}.lo[{k}] = {a}")
 
 
+KERNEL_MIN_H = {"wendland-c2": 1.5}
+"""Smallest h/dx per kernel: Wendland C2's lattice sum of W is 1.0105 at 1.3 dx, 1.005 at 1.5 dx."""
+
+
 @dataclass(kw_only=True)
 class SolverConfig:
     """Discretisation and time stepping."""
@@ -72,6 +76,13 @@ class SolverConfig:
     speed_limit: float = param(0.0, doc="instability guard: the run stops when a particle's speed exceeds this "
                                "(0 = each layer's wave speed: water c0, soil P-wave speed, i.e. Mach 1 where the "
                                "model assumes Mach <= 0.1)", unit="m/s", ge=0.0)
+
+    def validate(self, path):
+        lo = KERNEL_MIN_H.get(self.kernel, 0.0)
+        if self.h_factor < lo:
+            raise ConfigError(f"{path}.h_factor = {self.h_factor}: must be >= {lo} with {path}.kernel = "
+                              f"{self.kernel!r} (below it the kernel's lattice sums are off by 0.5-1 %: porosity, "
+                              f"summed density and the viscous term; docs/THEORY.md section 1)")
 
 
 PORE_PRESSURE_GRADIENTS = ("symmetric", "difference", "consistent")
