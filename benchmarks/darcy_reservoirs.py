@@ -31,7 +31,7 @@ import warp as wp
 
 import warpsph
 from warpsph.analysis import darcy_column_errors as measure
-from warpsph.config import rechecked
+from warpsph.config import KERNELS, rechecked
 from warpsph.simulation import Simulation
 
 
@@ -44,7 +44,7 @@ def main(argv=None):
     ap.add_argument("--frames", type=int, default=12)
     ap.add_argument("--json", default=None)
     ap.add_argument("--pore-shifting", type=float, default=None, help="water.pore_shifting A (0 = off; default: the scene's; unset: 2 with soil)")
-    ap.add_argument("--kernel", default=None, choices=("cubic", "wendland-c2"), help="solver.kernel (default: the scene's cubic)")
+    ap.add_argument("--kernel", default=None, choices=KERNELS, help="solver.kernel (default: the scene's cubic)")
     ap.add_argument("--h-factor", type=float, default=None, help="solver.h_factor (default: the scene's)")
     ap.add_argument("--ramp-time", type=float, default=None, help="reservoir.ramp_time [s] (default: the scene's 0.2)")
     ap.add_argument("--former-forms", action="store_true",

@@ -19,24 +19,23 @@ import warp as wp
 
 
 def spacing(x, dx):
-    """(median nearest-neighbour distance / dx, share below dx/2) of 2-D points x."""
+    """Each point's distance to its nearest neighbour, in dx (the first two coordinates of x)."""
     from scipy.spatial import cKDTree
 
     x = x[:, :2]
-    d = cKDTree(x).query(x, k=2)[0][:, 1] / dx
-    return d
+    return cKDTree(x).query(x, k=2)[0][:, 1] / dx
 
 
 def main(argv=None):
     import warpsph
-    from warpsph.config import rechecked
+    from warpsph.config import KERNELS, rechecked
     from warpsph.params import ConfigError
     from warpsph.simulation import Simulation
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--scene", default="sheet-pile-loose")
-    ap.add_argument("--kernel", default=None, choices=("cubic", "wendland-c2"))
+    ap.add_argument("--kernel", default=None, choices=KERNELS)
     ap.add_argument("--h-factor", type=float, default=None)
     ap.add_argument("--times", type=float, nargs="+", default=[0.05, 0.2, 0.4, 0.6])
     args = ap.parse_args(argv)

@@ -22,7 +22,7 @@ import warp as wp
 
 import warpsph
 from warpsph import analysis as A
-from warpsph.config import rechecked
+from warpsph.config import ConfigError, check_kernel, rechecked
 from warpsph.simulation import Simulation
 from warpsph.smoothing import KERNELS
 from warpsph.solver import InstabilityError
@@ -156,6 +156,10 @@ def main(argv=None):
     args = ap.parse_args(argv)
     SOLVER.clear()
     SOLVER.update({k: v for k, v in (("kernel", args.kernel), ("h_factor", args.h_factor)) if v is not None})
+    try:  # before any case runs: e.g. --kernel wendland-c2 without --h-factor >= 1.5
+        check_kernel(SOLVER.get("kernel", "cubic"), SOLVER.get("h_factor", 1.3), "solver")
+    except ConfigError as exc:
+        ap.error(str(exc))
     wp.config.log_level = wp.LOG_WARNING
     wp.init()
     os.makedirs(args.out, exist_ok=True)

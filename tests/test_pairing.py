@@ -38,8 +38,8 @@ def test_wendland_kernel_holds_the_spacing_where_the_cubic_pairs(case):
     """The same boxes with solver.kernel = 'wendland-c2' (its Fourier transform is positive: no
     pairing mode, Dehnen & Aly 2012; h >= 1.5 dx, its smallest allowed). The cubic at 1.6 dx reads
     0.09 dx with 89 % below dx/2, and at 1.3 dx 0.43 dx for the light fluid and for the heavy one at
-    10x the pressure. Measured with Wendland C2: see benchmarks/results/cpu_pairing_s18.md. Bound as
-    above: median above 0.7 dx, no pair below dx/2."""
+    10x the pressure. Measured with Wendland C2: 0.97, 1.00 and 0.97 dx, none below dx/2
+    (benchmarks/results/cpu_pairing_s18.md). Bound as above: median above 0.7 dx, no pair below dx/2."""
     row = next(c for c in pairing.CASES if c[0] == case)
     median, close, _ = pairing.run_case(*row[1:])
     assert median > 0.7 and close == 0.0, (case, median, close)

@@ -193,6 +193,7 @@ def rising_bubble(dx: float = 0.025, t_end: float = 3.0, samples: int = 60, devi
     means of the benchmark). ``overrides`` {"section.field": value} are set on the scene last (e.g.
     {"air.surface_tension": 22.05}) and checked with it."""
     from .config import rechecked
+    from .params import ConfigError
     from .scenes import builtin_scene
     from .simulation import Simulation
 
@@ -206,8 +207,6 @@ def rising_bubble(dx: float = 0.025, t_end: float = 3.0, samples: int = 60, devi
         section, _, field = key.partition(".")
         part = getattr(sc, section, None)
         if part is None or not hasattr(part, field):
-            from .params import ConfigError
-
             raise ConfigError(f"{key}: no such scene field (give section.field, e.g. air.surface_tension)")
         old = getattr(part, field)
         try:
@@ -215,8 +214,6 @@ def rising_bubble(dx: float = 0.025, t_end: float = 3.0, samples: int = 60, devi
                 value = {"true": True, "false": False}[str(value).lower()]
             setattr(part, field, type(old)(value) if old is not None else value)
         except (TypeError, ValueError, KeyError):
-            from .params import ConfigError
-
             raise ConfigError(f"{key} = {value!r}: must be a {type(old).__name__} like its default {old!r}") from None
     return track_air(Simulation(rechecked(sc), device), t_end, samples, progress, shape=True)
 
@@ -229,8 +226,6 @@ def track_air(sim, t_end: float, samples: int, progress=None, from_start: bool =
     (bubble_shape) and the air's median nearest-neighbour spacing (both kept out of ``wall``);
     ``progress(t, y, v)`` after each sample."""
     import time
-
-    from scipy.spatial import cKDTree
 
     times, ys, vs, cs, nn = [], [], [], [], []
     t0 = time.perf_counter()
@@ -247,6 +242,8 @@ def track_air(sim, t_end: float, samples: int, progress=None, from_start: bool =
             t1 = time.perf_counter()
             xw = sim.state.layers["water"].particle_position.numpy()
             cs.append(bubble_shape(xa, xw, sim.scene.solver.dx)["circularity"])
+            from scipy.spatial import cKDTree
+
             pts = xa[:, :2]
             nn.append(float(np.median(cKDTree(pts).query(pts, k=2)[0][:, 1])) / sim.scene.solver.dx)
             measuring += time.perf_counter() - t1

@@ -9,11 +9,11 @@ import numpy as np
 import warp as wp
 
 from . import geometry
-from .config import KERNEL_MIN_H, MaterialSoil, MaterialWater, Scene
+from .config import MaterialSoil, MaterialWater, Scene, check_kernel
 from .kernels_space import Plates, Space
 from .model import PHASE_AIR, PHASE_SOIL, PHASE_WATER, LayerModel, Model, WallModel
 from .params import ConfigError
-from .smoothing import KERNELS, SUPPORT, kernel_index, kernel_norm
+from .smoothing import SUPPORT, kernel_index, kernel_norm
 
 VARIABLE_H_LIMIT = 1.05
 """With variable h, h is capped at this multiple of h0 so the grid radius stays valid."""
@@ -44,11 +44,7 @@ class ModelBuilder:
                  periodic=None, variable_h=False, kernel="cubic"):
         if dim not in (2, 3):
             raise ConfigError(f"dim = {dim}: must be 2 or 3")
-        if kernel not in KERNELS:
-            raise ConfigError(f"kernel = {kernel!r}: must be one of {', '.join(KERNELS)}")
-        if h_factor < KERNEL_MIN_H.get(kernel, 0.0):
-            raise ConfigError(f"h_factor = {h_factor}: must be >= {KERNEL_MIN_H[kernel]} with kernel = {kernel!r} "
-                              f"(docs/THEORY.md section 1)")
+        check_kernel(kernel, h_factor)
         self.kernel = kernel
         self.dim = dim
         self.dx = float(dx)

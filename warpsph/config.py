@@ -50,8 +50,24 @@ class DomainConfig:
                 raise ConfigError(f"{path}.hi[{k}] = {b}: must be > {path}.lo[{k}] = {a}")
 
 
+KERNELS = ("cubic", "wendland-c2")
+"""The smoothing functions by name (warpsph/smoothing.py); Space.kind is the index into this tuple."""
+
 KERNEL_MIN_H = {"wendland-c2": 1.5}
 """Smallest h/dx per kernel: Wendland C2's lattice sum of W is 1.0105 at 1.3 dx, 1.005 at 1.5 dx."""
+
+
+def check_kernel(kernel: str, h_factor: float, path: str = "") -> None:
+    """ConfigError unless ``kernel`` is one of KERNELS and h_factor is at least its KERNEL_MIN_H;
+    ``path`` prefixes the field names (e.g. "solver")."""
+    pre = f"{path}." if path else ""
+    if kernel not in KERNELS:
+        raise ConfigError(f"{pre}kernel = {kernel!r}: must be one of {', '.join(KERNELS)}")
+    lo = KERNEL_MIN_H.get(kernel, 0.0)
+    if h_factor < lo:
+        raise ConfigError(f"{pre}h_factor = {h_factor}: must be >= {lo} with {pre}kernel = {kernel!r} (below it "
+                          f"the kernel's lattice sums are off by 0.5-1 %: porosity, summed density and the viscous "
+                          f"term; docs/THEORY.md section 1)")
 
 
 @dataclass(kw_only=True)
@@ -61,7 +77,7 @@ class SolverConfig:
     dx: float = param(doc="initial particle spacing", unit="m", gt=0.0)
     h_factor: float = param(1.3, doc="smoothing length h = h_factor * dx (support 2h)", gt=0.5, le=3.0)
     kernel: str = param("cubic", doc="smoothing function: the paper's cubic B-spline, or Wendland C2 (no pairing "
-                        "under pressure; THEORY.md section 1)", choices=("cubic", "wendland-c2"))
+                        "under pressure; h_factor >= 1.5; THEORY.md section 1)", choices=KERNELS)
     t_end: float = param(1.0, doc="end time", unit="s", gt=0.0)
     gravity: list[float] = param(default_factory=lambda: [0.0, -9.81], doc="body force per unit mass",
                                  unit="m/s^2", length=(2, 3))
@@ -78,11 +94,7 @@ class SolverConfig:
                                "model assumes Mach <= 0.1)", unit="m/s", ge=0.0)
 
     def validate(self, path):
-        lo = KERNEL_MIN_H.get(self.kernel, 0.0)
-        if self.h_factor < lo:
-            raise ConfigError(f"{path}.h_factor = {self.h_factor}: must be >= {lo} with {path}.kernel = "
-                              f"{self.kernel!r} (below it the kernel's lattice sums are off by 0.5-1 %: porosity, "
-                              f"summed density and the viscous term; docs/THEORY.md section 1)")
+        check_kernel(self.kernel, self.h_factor, path)
 
 
 PORE_PRESSURE_GRADIENTS = ("symmetric", "difference", "consistent")

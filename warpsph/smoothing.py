@@ -41,11 +41,10 @@ import math
 import numpy as np
 import warp as wp
 
+from .config import KERNELS  # the names, kept in config (free of warp); Space.kind indexes them
+
 SUPPORT = 2.0
 """Support radius in units of h: W(r, h) = 0 for r >= 2h."""
-
-KERNELS = ("cubic", "wendland-c2")
-"""The smoothing functions by name; Space.kind is the index into this tuple."""
 
 
 def cubic_norm(dim: int) -> float:
@@ -189,6 +188,8 @@ def lattice_laplacian_gain(kernel: str, h_factor: float, dim: int = 2, eta2: flo
     with eta^2 = 0.01 h^2 as in the solver (kernels_water). A steady viscous flow then runs at
     1/G of its speed: the floor of the Poiseuille error at fixed h/dx (THEORY section 1; cubic,
     h = 1.3 dx: G = 0.9998; h = 1.6 dx: 0.9815; Wendland C2 at 1.3 / 1.6 dx: 0.963 / 0.983)."""
+    if dim not in (2, 3):
+        raise ValueError(f"dim = {dim}: must be 2 or 3")
     n = int(math.ceil(SUPPORT * h_factor)) + 1
     k = np.arange(-n, n + 1, dtype=np.float64)
     axes = np.meshgrid(*([k] * dim), indexing="ij")
