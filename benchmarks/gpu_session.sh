@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # One GPU session after warp's two parts are staged (see ../shared/docs/GPU.md):
-#   bash benchmarks/gpu_session.sh [tests|throughput|validation|coupling|throughput-coupled|throughput-all|piping|critical ...]
+#   bash benchmarks/gpu_session.sh [tests|throughput|validation|coupling|throughput-coupled|throughput-all|throughput-3d|piping|critical ...]
+# throughput-3d: the 3-D water step at 1e6 and 1e7 particles and the 3-D sheet-pile tank (a pile of finite width)
+# at >= 5M particles (issue 6's 3-D figures).
 # throughput-all: every throughput case (water, soil, coupled, sheet-pile, sheet-pile-air) at ~1e6 particles,
 # each compared with the last recorded figure of its card (benchmarks/regression.py; record them here after).
 # Writes logs and JSON under $OUT.
@@ -49,5 +51,11 @@ for what in ${@:-tests throughput validation}; do
       t soil --case soil
       t coupled --case coupled
       t air --case sheet-pile-air ;;
+    throughput-3d)
+      for c in "water-3d 1e6 1e7" "sheet-pile-3d 3e5 5e6"; do
+        set -- $c
+        timeout ${THR_TIMEOUT:-280} python3 benchmarks/throughput.py --case $1 --device cuda:0 --sizes $2 $3 \
+          --json "$OUT/throughput_$1.json" 2>"$OUT/throughput_$1.err" | tee "$OUT/throughput_$1.md"
+      done ;;
   esac
 done

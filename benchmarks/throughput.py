@@ -1,4 +1,4 @@
-"""GPU throughput of the water step: 2-D dam break at 1M and 4M particles.
+"""GPU throughput of a step: 2-D dam break at 1M and 4M particles (default), or another case (--case).
 
 Prints ms per step, ns per particle per pass for each kernel, particle-steps/s,
 and the floor estimate. Usage (on the GPU machine):
@@ -38,6 +38,35 @@ def dam_break_scene(n_fluid: float):
     L = 0.146
     per_side = math.sqrt(n_fluid / 2.0)
     sc.solver.dx = L / round(per_side)
+    return sc
+
+
+def to_3d(sc, depth: float):
+    """A 2-D scene extruded to 3-D over z in [0, depth] (blocks and box walls span it)."""
+    sc.scene.dim = 3
+    sc.domain.lo, sc.domain.hi = sc.domain.lo + [0.0], sc.domain.hi + [depth]
+    sc.domain.periodic = list(sc.domain.periodic) + [False]
+    sc.solver.gravity = sc.solver.gravity + [0.0]
+    for item in list(sc.block) + [w for w in sc.wall if w.kind == "box"]:
+        item.lo, item.hi = item.lo + [0.0], item.hi + [depth]
+    return sc
+
+
+def dam_break_3d_scene(n_fluid: float):
+    """The built-in dam break extruded over a depth L (3-D): the column holds ~n_fluid
+    particles (2 (L/dx)^3)."""
+    L = 0.146
+    sc = to_3d(warpsph.builtin_scene("dam-break"), L)
+    sc.solver.dx = L / round((n_fluid / 2.0) ** (1.0 / 3.0))
+    return warpsph.config.rechecked(sc)
+
+
+def piping_3d_scene(n_total: float):
+    """The built-in sheet-pile-3d at the dx that divides 5 mm and gives at least ~n_total
+    particles of both layers (325,000 at dx = 5 mm; 8.8M at 5/3 mm, the first at >= 5M)."""
+    sc = warpsph.builtin_scene("sheet-pile-3d")
+    per5 = max(1, math.ceil((n_total / 327_680.0) ** (1.0 / 3.0) - 1e-9))
+    sc.solver.dx = 0.005 / per5
     return sc
 
 
@@ -85,7 +114,8 @@ def timed(device, fn, steps, repeat):
 
 
 SCENES = {"water": dam_break_scene, "soil": collapse_scene, "coupled": submerged_scene,
-          "sheet-pile": piping_scene, "sheet-pile-air": lambda n: piping_scene(n, "sheet-pile-air")}
+          "sheet-pile": piping_scene, "sheet-pile-air": lambda n: piping_scene(n, "sheet-pile-air"),
+          "water-3d": dam_break_3d_scene, "sheet-pile-3d": piping_3d_scene}
 
 
 def measure(n_fluid, device, steps, repeat, case="water", graph=True):
@@ -153,7 +183,9 @@ def main(argv=None):
                          "coupled: submerged soil (water + soil layers, porosity and drag passes); "
                          "sheet-pile: sheet-pile-loose, the full coupled step (its reservoirs move water between "
                          "batches, not in the timed steps; dx divides 5 mm); "
-                         "sheet-pile-air: sheet-pile-air, three layers")
+                         "sheet-pile-air: sheet-pile-air, three layers; water-3d: the dam break extruded over "
+                         "its column's width L; sheet-pile-3d: the 3-D tank with a pile of finite width (dx divides "
+                         "5 mm)")
     ap.add_argument("--direct", action="store_true", help="time direct launches, not the captured step")
     args = ap.parse_args(argv)
     wp.config.log_level = wp.LOG_WARNING
@@ -174,9 +206,12 @@ def main(argv=None):
              "coupled": "coupled water + soil step, 2-D submerged soil (particles of both layers)",
              "sheet-pile": "full coupled step, 2-D sheet-pile-loose (particles of both layers; reservoir moves "
                            "between batches not timed)",
-             "sheet-pile-air": "three-layer step, 2-D sheet-pile-air (particles of all layers)"}[args.case]
+             "sheet-pile-air": "three-layer step, 2-D sheet-pile-air (particles of all layers)",
+             "water-3d": "water step, 3-D dam break",
+             "sheet-pile-3d": "full coupled step, 3-D sheet-pile-3d (particles of both layers; reservoir moves "
+                              "between batches not timed)"}[args.case]
     print(f"\n{title}, fp32, {name}, {'direct launches' if args.direct else 'captured'}")
-    if args.case in ("coupled", "sheet-pile", "sheet-pile-air"):
+    if args.case in ("coupled", "sheet-pile", "sheet-pile-air", "sheet-pile-3d"):
         for r in rows:
             print("passes ns per particle (of all layers):", json.dumps({k: round(v, 3) for k, v in
                                                                        r["passes_ns_per_particle"].items()}))

@@ -22,7 +22,7 @@ from warpsph.config import Scene, scene_from_dict
 from warpsph.scenes import builtin_text
 
 BUILTIN = ["air-escape", "air-pocket", "cohesive-block", "column-collapse", "dam-break", "darcy-column", "darcy-reservoirs", "geostatic",
-           "hydrostatic", "poiseuille", "rising-bubble", "sheet-pile-air", "sheet-pile-dense", "sheet-pile-loose", "sheet-pile-seepage", "still-water",
+           "hydrostatic", "poiseuille", "rising-bubble", "sheet-pile-3d", "sheet-pile-air", "sheet-pile-dense", "sheet-pile-loose", "sheet-pile-seepage", "still-water",
            "submerged-soil", "upward-seepage"]
 
 

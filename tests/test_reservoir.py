@@ -109,6 +109,7 @@ def test_moved_water_fills_the_lowest_columns():
     r = kr.ReservoirParams()
     r.up_lo, r.up_hi, r.down_lo, r.down_hi = 0.0, 0.05, 0.1, 0.2
     r.level, r.level_end, r.ramp_time, r.dx, r.columns, r.rho0 = 0.2, 0.2, 0.0, 0.01, 5, 1000.0
+    r.nx, r.nz, r.z_lo = 5, 1, 0.0  # 2-D: one row of columns
     top = wp.array([0.30, 0.28, 0.31, -1.0e30, 0.28], dtype=float, device="cpu")
     order = wp.zeros(5, dtype=wp.int32, device="cpu")
     heights = top.numpy()

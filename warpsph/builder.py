@@ -244,11 +244,13 @@ class ModelBuilder:
         self._add_guards([geometry.Plate.from_segment(a, b, 0.0, 2) for a, b in zip(points[:-1], points[1:])],
                          seen_by)
 
-    def add_wall_plate(self, p0, p1, thickness, slip="no-slip", velocity=None, layers=0, seen_by=None):
+    def add_wall_plate(self, p0, p1, thickness, slip="no-slip", velocity=None, layers=0, seen_by=None,
+                       width=None):
         """A thin internal wall (sheet pile) along p0 -> p1; each side sees only its own ghosts.
-        With ``seen_by`` (e.g. ("soil",)) it is a screen: other layers pass through it."""
-        plate = geometry.Plate.from_segment(p0, p1, thickness, self.dim,
-                                            self.domain_lo[2], self.domain_hi[2])
+        With ``seen_by`` (e.g. ("soil",)) it is a screen: other layers pass through it.
+        ``width`` (3-D): the z-range [z0, z1] it spans (default the domain's)."""
+        z0, z1 = (self.domain_lo[2], self.domain_hi[2]) if width is None else width
+        plate = geometry.Plate.from_segment(p0, p1, thickness, self.dim, z0, z1)
         k = len(self._plates)
         self._plates.append(plate)
         self._plate_seen.append(None if seen_by is None else tuple(seen_by))
@@ -257,6 +259,8 @@ class ModelBuilder:
             half = 0.5 * thickness * plate.normal[:2]
             for end in (np.asarray(p0, float)[:2], np.asarray(p1, float)[:2]):
                 caps.append(geometry.Plate.from_segment(end - half, end + half, 0.0, 2))
+        elif thickness > 0.0:  # 3-D: the tip, the far end and the two side edges
+            caps = plate.end_faces()
         self._add_guards([plate] + caps, seen_by)
         for pos, normal, tag in plate.ghosts(self.dx, self.dim, layers or self.default_wall_layers, k):
             self._wall(pos, normal, slip, velocity, side=tag, seen_by=seen_by)
@@ -464,5 +468,5 @@ def builder_from_scene(scene: Scene) -> ModelBuilder:
         elif w.kind == "polyline":
             b.add_wall_polyline(w.points, w.fluid_side, w.slip, w.velocity, w.layers, w.seen_by)
         else:
-            b.add_wall_plate(w.p0, w.p1, w.thickness, w.slip, w.velocity, w.layers, w.seen_by)
+            b.add_wall_plate(w.p0, w.p1, w.thickness, w.slip, w.velocity, w.layers, w.seen_by, w.width)
     return b

@@ -315,6 +315,8 @@ class WallConfig:
                                    length=(2, 3))
     p1: list[float] | None = param(None, doc="plate: other end of the mid-line", unit="m", length=(2, 3))
     thickness: float = param(0.0, doc="plate: thickness", unit="m", ge=0.0)
+    width: list[float] | None = param(None, doc="plate, 3-D: the z-range [z0, z1] it spans (default the domain's; "
+                                      "narrower, water and soil pass round its ends)", unit="m", length=(2, 2))
     seen_by: list[str] | None = param(None, doc="layers the wall acts on (default all), e.g. ['soil']: a screen "
                                       "that holds the soil and lets water through")
 
@@ -359,9 +361,9 @@ class WallConfig:
 
 @dataclass(kw_only=True)
 class ReservoirConfig:
-    """Head-controlled reservoirs (2-D): water rising above ``level`` over the downstream
+    """Head-controlled reservoirs: water rising above ``level`` over the downstream
     x-range is moved to the upstream surface every ``every`` steps, holding the head
-    difference; a ``level_end`` below ``level`` lowers the downstream level linearly
+    difference (in 3-D both span the domain's z-range); a ``level_end`` below ``level`` lowers the downstream level linearly
     over ``ramp_time``, which raises the head difference (warpsph.reservoir)."""
 
     upstream: list[float] = param(doc="x-range [x0, x1] of the upstream reservoir (water is put here)", unit="m",
@@ -439,6 +441,14 @@ class Scene:
                     raise ConfigError(f"wall[{i}].seen_by = {w.seen_by!r}: {name!r} is not a layer of this scene")
             if w.kind == "polyline" and d != 2:
                 raise ConfigError(f"wall[{i}].kind = 'polyline': only in 2-D scenes")
+            if w.width is not None:
+                if w.kind != "plate" or d != 3:
+                    raise ConfigError(f"wall[{i}].width = {w.width}: only for a plate in a 3-D scene (a 2-D plate "
+                                      "spans the whole depth)")
+                z0, z1 = w.width
+                if not (self.domain.lo[2] <= z0 < z1 <= self.domain.hi[2]):
+                    raise ConfigError(f"wall[{i}].width = {w.width}: must satisfy {self.domain.lo[2]} <= z0 < z1 <= "
+                                      f"{self.domain.hi[2]} (the domain's z-range) [m]")
         if not self.block:
             raise ConfigError("block: the scene has no particle blocks")
         if self.air is not None and self.soil is not None and self.air.viscosity <= 0.0:
@@ -463,8 +473,6 @@ class Scene:
                                       "a layer's blocks must not overlap (other layers may: carve = true removes "
                                       "another fluid inside a block)")
         if self.reservoir is not None:
-            if d != 2:
-                raise ConfigError("reservoir: only in 2-D scenes")
             if self.water is None:
                 raise ConfigError("reservoir: the scene has no [water] table")
             r = self.reservoir

@@ -241,6 +241,19 @@ class Plate:
         n = np.cross(u, v)
         return Plate(p0, u, v, n / np.linalg.norm(n), float(thickness))
 
+    def end_faces(self) -> list["Plate"]:
+        """3-D: the four end faces of the solid, as zero-thickness plates (drift guards): at
+        a = 0 and a = 1 (the tip and the far end) and at b = 0 and b = 1 (the side edges of
+        a plate narrower than the domain)."""
+        t = self.thickness * self.normal
+        base = self.p0 - 0.5 * t
+        faces = []
+        for origin, u, v in ((base, t, self.v), (base + self.u, t, self.v),
+                             (base, self.u, t), (base + self.v, self.u, t)):
+            n = np.cross(u, v)
+            faces.append(Plate(origin, u, v, n / np.linalg.norm(n), 0.0))
+        return faces
+
     def coords(self, x: np.ndarray):
         """(s, a, b): signed distance from the mid-surface and the in-plane parameters."""
         d = x - self.p0

@@ -3,7 +3,9 @@
 Water that rises above the prescribed level over the downstream reservoir is
 taken off its surface and put back on the upstream reservoir's surface: a
 closed loop with a fixed particle count, so the mass ledger is exact (the
-moved mass is counted on the device).
+moved mass is counted on the device). The upstream surface is read per lattice
+column: columns along x in 2-D; in 3-D an (x, z) grid of columns, column
+c = cx + nx cz, over the domain's z-range (nz = 1 in 2-D).
 """
 
 from __future__ import annotations
@@ -28,7 +30,10 @@ class ReservoirParams:
     level_end: float  # downstream level at t >= ramp_time [m]
     ramp_time: float  # [s]; 0 = constant level
     dx: float
-    columns: int  # lattice columns across the upstream reservoir
+    nx: int  # lattice columns along x across the upstream reservoir
+    nz: int  # lattice columns along z (3-D; 1 in 2-D)
+    z_lo: float  # the domain's lower z [m] (3-D)
+    columns: int  # nx * nz
     rho0: float  # free-water density [kg/m^3]
 
 
@@ -42,9 +47,13 @@ def downstream_level(res: ReservoirParams, t: float) -> float:
 
 
 @wp.func
-def up_column(res: ReservoirParams, xc: float) -> int:
-    """Lattice column of the upstream reservoir that x-coordinate xc falls in."""
-    return wp.clamp(int(wp.floor((xc - res.up_lo) / res.dx)), 0, res.columns - 1)
+def up_column(res: ReservoirParams, p: wp.vec3) -> int:
+    """Lattice column of the upstream reservoir that point p falls in: cx + nx cz."""
+    cx = wp.clamp(int(wp.floor((p[0] - res.up_lo) / res.dx)), 0, res.nx - 1)
+    cz = int(0)
+    if res.nz > 1:
+        cz = wp.clamp(int(wp.floor((p[2] - res.z_lo) / res.dx)), 0, res.nz - 1)
+    return cx + res.nx * cz
 
 
 @wp.kernel
@@ -54,7 +63,7 @@ def reservoir_top(res: ReservoirParams, x: wp.array(dtype=wp.vec3), n: wp.array(
     i = wp.tid()
     p = x[i]
     if p[0] >= res.up_lo and p[0] < res.up_hi and n[i] >= FREE_WATER:
-        wp.atomic_max(top, up_column(res, p[0]), p[1])
+        wp.atomic_max(top, up_column(res, p), p[1])
 
 
 @wp.kernel
@@ -95,7 +104,7 @@ def reservoir_transfer(
 ):
     """Free water above the downstream level goes to the lowest upstream columns (``order``,
     from reservoir_order; a second row over them when more particles move than there are
-    columns), one dx above the surface there, at rest, at the free-surface density rho0 and
+    columns), one dx above the surface there (at the column's x, and z in 3-D), at rest, at the free-surface density rho0 and
     p = 0. moved[0] += its mass."""
     i = wp.tid()
     xi = x[i]
@@ -105,12 +114,19 @@ def reservoir_transfer(
     slot = wp.atomic_add(counter, 0, 1)
     col = order[slot % res.columns]  # the lowest columns first
     row = slot // res.columns
-    xi[0] = res.up_lo + (float(col) + 0.5) * res.dx
-    y0 = top[col]  # the highest of this column and its two neighbours: no overlap with a diagonal neighbour
-    if col > 0:
-        y0 = wp.max(y0, top[col - 1])
-    if col < res.columns - 1:
-        y0 = wp.max(y0, top[col + 1])
+    cx = col % res.nx
+    cz = col // res.nx
+    xi[0] = res.up_lo + (float(cx) + 0.5) * res.dx
+    if res.nz > 1:
+        xi[2] = res.z_lo + (float(cz) + 0.5) * res.dx
+    # the highest of this column and its neighbours (2 in 2-D, 8 in 3-D): no overlap with a diagonal neighbour
+    y0 = top[col]
+    for dz in range(-1, 2):
+        for dcx in range(-1, 2):
+            jx = cx + dcx
+            jz = cz + dz
+            if jx >= 0 and jx < res.nx and jz >= 0 and jz < res.nz:
+                y0 = wp.max(y0, top[jx + res.nx * jz])
     if y0 < -1.0e29:  # an empty column (no free water over it): start at the downstream level
         y0 = lvl
     xi[1] = y0 + float(row + 1) * res.dx  # on this column's own surface: no drop from a wave crest

@@ -31,20 +31,22 @@ from .params import ConfigError
 
 @dataclass
 class PileGeometry:
-    """A sheet pile in a soil layer 0 <= x <= W, 0 <= y <= T (2-D)."""
+    """A sheet pile in a soil layer 0 <= x <= W, 0 <= y <= T (2-D; in 3-D the pile spans
+    z_range, and the prism is the part of the strip next to it within that range)."""
 
     W: float  # soil width [m]
     T: float  # soil thickness (ground surface height) [m]
     x_p: float  # pile mid-line [m]
     D: float  # embedment depth [m]
     thickness: float  # pile thickness [m]
+    z_range: tuple[float, float] | None = None  # 3-D: the pile's z-range [m]; None in 2-D
 
     @classmethod
     def from_scene(cls, scene) -> "PileGeometry":
         soil = [b for b in scene.block if b.layer == "soil"]
         plates = [w for w in scene.wall if w.kind == "plate"]
-        if not soil or not plates or scene.dim != 2:
-            raise ConfigError(f"scene {scene.scene.name!r}: piping needs a 2-D scene with a soil block and a "
+        if not soil or not plates:
+            raise ConfigError(f"scene {scene.scene.name!r}: piping needs a scene with a soil block and a "
                               "plate wall (the sheet pile)")
         T = max(b.hi[1] for b in soil)
         lo = min(b.lo[0] for b in soil)
@@ -53,7 +55,10 @@ class PileGeometry:
         tip = min(pl.p0[1], pl.p1[1])
         if not (0.0 < tip < T):
             raise ConfigError(f"wall plate: its tip y = {tip} must lie inside the soil (0, {T}) [m]")
-        return cls(W=W, T=T, x_p=pl.p0[0] - lo, D=T - tip, thickness=pl.thickness)
+        z_range = None
+        if scene.dim == 3:
+            z_range = tuple(pl.width) if pl.width is not None else (scene.domain.lo[2], scene.domain.hi[2])
+        return cls(W=W, T=T, x_p=pl.p0[0] - lo, D=T - tip, thickness=pl.thickness, z_range=z_range)
 
 
 def check_lattice(scene) -> None:
@@ -73,8 +78,12 @@ def check_lattice(scene) -> None:
 
 def reference_field(geom: PileGeometry, dx: float):
     """The Laplace head field (per unit H) of the scene's geometry (the pile with its
-    thickness), on a grid that fits it."""
+    thickness), on a grid that fits it (2-D only: ConfigError for a 3-D pile)."""
     from .seepage import solve_sheet_pile  # noqa: PLC0415
+
+    if geom.z_range is not None:
+        raise ConfigError("the Laplace reference and Terzaghi's prism method are 2-D; a 3-D pile has no "
+                          "reference here")
 
     step = dx
     for _ in range(8):  # a spacing that divides W, T, x_p and D
@@ -102,7 +111,10 @@ def reference_step(scene) -> float:
 
 
 def reference_or_nan(scene, field=None) -> float:
-    """reference_critical_head, or nan where scipy (the reference solver's) is missing."""
+    """reference_critical_head, or nan where scipy (the reference solver's) is missing or
+    the scene is 3-D (no reference)."""
+    if scene.dim == 3:
+        return math.nan
     try:
         return reference_critical_head(scene, field)
     except ImportError:
@@ -111,15 +123,17 @@ def reference_or_nan(scene, field=None) -> float:
 
 def prism_mask(initial_position: np.ndarray, geom: PileGeometry, dx: float) -> np.ndarray:
     """Soil particles that start in the top 2 dx of Terzaghi's prism (see module doc)."""
-    x, y = initial_position[:, 0], initial_position[:, 1]
-    x0 = geom.x_p + 0.5 * geom.thickness
-    return (x >= x0) & (x <= x0 + 0.5 * geom.D) & (y > geom.T - 2.0 * dx)
+    return _strip(initial_position, geom) & (initial_position[:, 1] > geom.T - 2.0 * dx)
 
 
-def _strip(x: np.ndarray, geom: PileGeometry) -> np.ndarray:
-    """Points over the width D/2 of Terzaghi's prism next to the downstream pile face."""
+def _strip(pos: np.ndarray, geom: PileGeometry) -> np.ndarray:
+    """Points over the width D/2 of Terzaghi's prism next to the downstream pile face (in
+    3-D, within the pile's z-range)."""
     x0 = geom.x_p + 0.5 * geom.thickness
-    return (x >= x0) & (x <= x0 + 0.5 * geom.D)
+    m = (pos[:, 0] >= x0) & (pos[:, 0] <= x0 + 0.5 * geom.D)
+    if geom.z_range is not None:
+        m &= (pos[:, 2] >= geom.z_range[0]) & (pos[:, 2] <= geom.z_range[1])
+    return m
 
 
 def prism_base_stress(frame, geom: PileGeometry, dx: float) -> float:
@@ -129,7 +143,7 @@ def prism_base_stress(frame, geom: PileGeometry, dx: float) -> float:
     (gamma' D at rest, gamma' D (1 - H/H_c) by the prism method without side friction)."""
     s = frame.layers["soil"]
     x0 = s["position"] - s["displacement"]
-    m = _strip(x0[:, 0], geom) & (np.abs(x0[:, 1] - (geom.T - geom.D)) < dx)
+    m = _strip(x0, geom) & (np.abs(x0[:, 1] - (geom.T - geom.D)) < dx)
     return float(-np.mean(s["stress"].reshape(-1, 3, 3)[m, 1, 1])) if m.any() else math.nan
 
 
@@ -137,8 +151,8 @@ def prism_base_head(frame, geom: PileGeometry, dx: float, rho_w: float, h_d: flo
     """Mean excess head h_a = p/(rho_w g) + y - h_d [m] of the pore water within dx of the
     prism's base (the SPH counterpart of SeepageField.prism_excess_head times H)."""
     w = frame.layers["water"]
-    x, y = w["position"][:, 0], w["position"][:, 1]
-    m = _strip(x, geom) & (np.abs(y - (geom.T - geom.D)) < dx)
+    y = w["position"][:, 1]
+    m = _strip(w["position"], geom) & (np.abs(y - (geom.T - geom.D)) < dx)
     return float(np.mean(w["pressure"][m] / (rho_w * g) + y[m]) - h_d) if m.any() else math.nan
 
 

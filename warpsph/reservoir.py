@@ -21,15 +21,14 @@ from . import kernels_reservoir as kr
 
 
 class Reservoirs:
-    """Device-side level control of one water layer (2-D).
+    """Device-side level control of one water layer. In 3-D the reservoirs span the
+    domain's z-range and the upstream surface is read on an (x, z) grid of columns.
 
     Args:
         model: the model; config: a ``ReservoirConfig``; water: the water layer's name.
     """
 
     def __init__(self, model, config, water: str = "water"):
-        if model.dim != 2:
-            raise NotImplementedError("reservoir: 2-D scenes only")
         self.model = model
         self.config = config
         self.water = water
@@ -40,7 +39,12 @@ class Reservoirs:
         r.level_end = config.level if config.level_end is None else config.level_end
         r.ramp_time = config.ramp_time
         r.dx = model.dx
-        r.columns = max(1, int(math.floor((r.up_hi - r.up_lo) / model.dx + 1e-6)))
+        r.nx = max(1, int(math.floor((r.up_hi - r.up_lo) / model.dx + 1e-6)))
+        r.nz, r.z_lo = 1, 0.0
+        if model.dim == 3:
+            r.z_lo = float(model.domain_lo[2])
+            r.nz = max(1, int(math.floor((model.domain_hi[2] - model.domain_lo[2]) / model.dx + 1e-6)))
+        r.columns = r.nx * r.nz
         r.rho0 = model.layers[water].material.density
         self.params = r
         dev = model.device
@@ -75,7 +79,7 @@ class Reservoirs:
                   outputs=[self._cursor])
 
     def moved_mass(self) -> float:
-        """Mass moved from the downstream to the upstream reservoir so far [kg per m of depth]."""
+        """Mass moved from the downstream to the upstream reservoir so far [kg; per m of depth in 2-D]."""
         return float(self.moved.numpy()[0])
 
 

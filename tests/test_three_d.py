@@ -1,0 +1,140 @@
+"""3-D sheet piles (issue 6's 3-D scene): the reservoirs on an (x, z) grid of columns, a
+plate of finite width, and the built-in sheet-pile-3d through a thin copy at CPU size."""
+
+import numpy as np
+import pytest
+import warp as wp
+
+import warpsph
+from warpsph import kernels_reservoir as kr
+from warpsph import piping
+from warpsph.builder import builder_from_scene
+from warpsph.config import ConfigError, rechecked
+from warpsph.kernels_space import Plates, plate_blocks
+from warpsph.simulation import Simulation
+
+
+def thin_scene(dx=0.01, depth=0.04, width=(0.01, 0.03)):
+    """sheet-pile-3d cut to a slab ``depth`` deep at dx = 1 cm, with a pile 1 cm thick at
+    x = 0.205 m (faces on the 1 cm lattice) spanning ``width`` in the ground: ~8k particles."""
+    sc = warpsph.builtin_scene("sheet-pile-3d")
+    sc.solver.dx = dx
+    sc.domain.hi[2] = depth
+    for item in list(sc.block) + [sc.wall[0]]:
+        item.hi[2] = depth
+    for w in sc.wall[1:]:
+        w.p0[0] = w.p1[0] = 0.205
+        w.thickness = 0.01
+    sc.wall[1].width = list(width)
+    sc.reservoir.upstream = [0.0, 0.195]
+    sc.reservoir.downstream = [0.215, 0.4]
+    return rechecked(sc)
+
+
+def test_transfer_3d_against_a_reference_placement():
+    """Kernel level, 3 x 2 upstream columns: each moved particle lands on the lowest column
+    (ties from the cursor), at its (x, z) centre, (row + 1) dx above the highest surface of
+    the column and its eight neighbours. Reference: the same rule written in NumPy; compared
+    as sets of positions (which particle takes which slot is the atomics' order)."""
+    r = kr.ReservoirParams()
+    r.up_lo, r.up_hi, r.down_lo, r.down_hi = 0.0, 0.03, 0.1, 0.2
+    r.level, r.level_end, r.ramp_time, r.dx, r.rho0 = 0.2, 0.2, 0.0, 0.01, 1000.0
+    r.nx, r.nz, r.z_lo = 3, 2, 0.05
+    r.columns = 6
+    heights = np.array([0.30, 0.28, 0.31, -1.0e30, 0.28, 0.33], np.float32)
+    top = wp.array(heights, dtype=float, device="cpu")
+    order = wp.zeros(6, dtype=wp.int32, device="cpu")
+    wp.launch(kr.reservoir_order, dim=6, device="cpu",
+              inputs=[r, top, wp.array([0], dtype=wp.int32, device="cpu")], outputs=[order])
+    expected_order = sorted(range(6), key=lambda c: (heights[c], c))
+    assert order.numpy().tolist() == expected_order == [3, 1, 4, 0, 2, 5]
+    k = 8  # more than the columns: a second row on the lowest two
+    x = wp.array([[0.15, 0.21 + 0.01 * i, 0.06] for i in range(k)] + [[0.15, 0.19, 0.06]], dtype=wp.vec3,
+                 device="cpu")
+    n, mass = wp.ones(k + 1, dtype=float, device="cpu"), wp.full(k + 1, 0.1, dtype=float, device="cpu")
+    v, acc = wp.ones(k + 1, dtype=wp.vec3, device="cpu"), wp.zeros(k + 1, dtype=wp.vec3, device="cpu")
+    rho, p = wp.zeros(k + 1, dtype=float, device="cpu"), wp.ones(k + 1, dtype=float, device="cpu")
+    counter, moved = wp.zeros(1, dtype=wp.int32, device="cpu"), wp.zeros(1, dtype=wp.float64, device="cpu")
+    wp.launch(kr.reservoir_transfer, dim=k + 1, device="cpu",
+              inputs=[r, wp.zeros(1, dtype=wp.float64, device="cpu"), top, n, mass, order, counter, x, v, rho, p,
+                      acc, moved])
+    assert counter.numpy()[0] == k and moved.numpy()[0] == pytest.approx(0.1 * k)
+    ref = []
+    grid = heights.reshape(2, 3)  # [cz, cx]
+    for slot in range(k):
+        col, row = expected_order[slot % 6], slot // 6
+        cx, cz = col % 3, col // 3
+        y0 = grid[max(cz - 1, 0):cz + 2, max(cx - 1, 0):cx + 2].max()
+        ref.append((0.005 + 0.01 * cx, y0 + (row + 1) * 0.01, 0.055 + 0.01 * cz))
+    got = x.numpy()[:k]
+    np.testing.assert_allclose(sorted(map(tuple, got)), sorted(ref), atol=1e-6)
+    np.testing.assert_array_equal(x.numpy()[k], np.float32([0.15, 0.19, 0.06]))  # below the level: stays
+
+
+def test_plate_width_blocks_only_across_the_pile():
+    """The embedded plate spans z in [0.01, 0.03]; the plate above the ground the whole depth.
+    A pair across the pile is cut inside the width and above the ground, not in the gaps at
+    the ends nor below the tip; the builder leaves soil in the pile's column in the gaps only."""
+    sc = thin_scene()
+    model = builder_from_scene(sc).finalize("cpu")
+
+    @wp.kernel
+    def blocks(plates: Plates, a: wp.array(dtype=wp.vec3), b: wp.array(dtype=wp.vec3), out: wp.array(dtype=int)):
+        i = wp.tid()
+        out[i] = int(plate_blocks(plates, a[i], b[i]))
+
+    cases = [((0.02, 0.10), 1), ((0.005, 0.10), 0), ((0.035, 0.10), 0), ((0.005, 0.30), 1), ((0.02, 0.05), 0)]
+    a = wp.array([[0.195, y, z] for (z, y), _ in cases], dtype=wp.vec3, device="cpu")
+    b = wp.array([[0.215, y, z] for (z, y), _ in cases], dtype=wp.vec3, device="cpu")
+    out = wp.zeros(len(cases), dtype=int, device="cpu")
+    wp.launch(blocks, dim=len(cases), device="cpu", inputs=[model.plates, a, b], outputs=[out])
+    assert out.numpy().tolist() == [c for _, c in cases]
+    soil = model.layers["soil"].initial_position
+    col = (np.abs(soil[:, 0] - 0.205) < 1e-4) & (soil[:, 1] > 0.075)  # the pile's column above its tip
+    assert not ((soil[col, 2] > 0.01) & (soil[col, 2] < 0.03)).any()
+    assert ((soil[col, 2] < 0.01) | (soil[col, 2] > 0.03)).sum() == 2 * 7  # 2 z-columns x 7 rows in the gaps
+
+
+def test_width_is_checked():
+    sc = thin_scene()
+    sc.wall[1].width = [0.03, 0.01]
+    with pytest.raises(ConfigError, match=r"wall\[1\]\.width"):
+        rechecked(sc)
+    sc2 = warpsph.builtin_scene("sheet-pile-loose")
+    sc2.wall[1].width = [0.0, 0.1]
+    with pytest.raises(ConfigError, match=r"wall\[1\]\.width = \[0\.0, 0\.1\]: only for a plate in a 3-D scene"):
+        rechecked(sc2)
+
+
+def test_thin_3d_tank_moves_water_round_and_keeps_its_ledger():
+    """The thin 3-D tank with the downstream level held 2 cm below its surface, 3 ms (~20 steps): the
+    water above it goes to the upstream columns (x and z at column centres, inside the
+    upstream x-range), the moved mass is that of the particles found moved, the count and
+    mass are unchanged, every value is finite and no particle is inside the pile. The prism
+    is read over the pile's width (PileGeometry.z_range); there is no reference in 3-D."""
+    sc = thin_scene()
+    sc.reservoir.level = 0.23
+    sc.reservoir.every = 5
+    sim = Simulation(sc, "cpu")
+    assert (sim.reservoirs.params.nx, sim.reservoirs.params.nz) == (19, 4)
+    f0 = sim.frame().layers["water"]
+    sim.advance_to(0.003)  # ~20 steps, four transfers
+    fr = sim.frame()
+    f = fr.layers["water"]
+    assert len(f["id"]) == len(f0["id"]) and f["mass"].sum() == pytest.approx(f0["mass"].sum(), rel=1e-6)
+    x0, x = f0["position"], f["position"]
+    jumped = (x0[:, 0] > 0.21) & (x[:, 0] < 0.195)  # from beyond the downstream face to upstream
+    assert jumped.sum() >= 4 * 19  # at least the two rows above 0.23 m over the downstream reservoir
+    np.testing.assert_allclose(sim.reservoirs.moved_mass(), f0["mass"][jumped].sum(), rtol=1e-6)
+    zc = (x[jumped, 2] - 0.005) / 0.01
+    assert np.allclose(zc, np.round(zc), atol=1e-3) and x[jumped, 2].min() > 0 and x[jumped, 2].max() < 0.04
+    for name, lay in fr.layers.items():
+        assert np.isfinite(lay["position"]).all() and np.isfinite(lay["velocity"]).all(), name
+        p = lay["position"]
+        inside = (np.abs(p[:, 0] - 0.205) < 0.005) & (p[:, 1] > 0.075) & (p[:, 1] < 0.15) \
+            & (p[:, 2] > 0.01) & (p[:, 2] < 0.03)
+        assert not inside.any(), name
+    geom = piping.PileGeometry.from_scene(sc)
+    assert geom.z_range == (0.01, 0.03)
+    assert np.isfinite(piping.prism_heave(fr, geom, sc.solver.dx))
+    assert np.isnan(piping.reference_or_nan(sc))
