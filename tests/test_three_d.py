@@ -111,7 +111,8 @@ def test_thin_3d_tank_moves_water_round_and_keeps_its_ledger():
     water above it goes to the upstream columns (x and z at column centres, inside the
     upstream x-range), the moved mass is that of the particles found moved, the count and
     mass are unchanged, every value is finite and no particle is inside the pile. The prism
-    is read over the pile's width (PileGeometry.z_range); there is no reference in 3-D."""
+    is read over the pile's width (PileGeometry.z_range), and the reference head comes from the
+    3-D Laplace field (warpsph.seepage3d): below the full-width (2-D) one, as water passes the ends."""
     sc = thin_scene()
     sc.reservoir.level = 0.23
     sc.reservoir.every = 5
@@ -137,4 +138,9 @@ def test_thin_3d_tank_moves_water_round_and_keeps_its_ledger():
     geom = piping.PileGeometry.from_scene(sc)
     assert geom.z_range == (0.01, 0.03)
     assert np.isfinite(piping.prism_heave(fr, geom, sc.solver.dx))
-    assert np.isnan(piping.reference_or_nan(sc))
+    from warpsph import seepage
+
+    h3 = piping.reference_critical_head(sc)
+    h2 = seepage.critical_head_for_void_ratio(seepage.solve_sheet_pile(0.4, 0.15, 0.205, 0.075, dx=0.005,
+                                                                       thickness=0.01), 0.075, 0.9)
+    assert 0.5 * h2 < h3 < h2, (h3, h2)

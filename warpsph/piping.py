@@ -40,6 +40,7 @@ class PileGeometry:
     D: float  # embedment depth [m]
     thickness: float  # pile thickness [m]
     z_range: tuple[float, float] | None = None  # 3-D: the pile's z-range [m]; None in 2-D
+    depth: float | None = None  # 3-D: the soil's z-extent [m] (from z = 0); None in 2-D
 
     @classmethod
     def from_scene(cls, scene) -> "PileGeometry":
@@ -55,10 +56,11 @@ class PileGeometry:
         tip = min(pl.p0[1], pl.p1[1])
         if not (0.0 < tip < T):
             raise ConfigError(f"wall plate: its tip y = {tip} must lie inside the soil (0, {T}) [m]")
-        z_range = None
+        z_range = depth = None
         if scene.dim == 3:
             z_range = tuple(pl.width) if pl.width is not None else (scene.domain.lo[2], scene.domain.hi[2])
-        return cls(W=W, T=T, x_p=pl.p0[0] - lo, D=T - tip, thickness=pl.thickness, z_range=z_range)
+            depth = max(b.hi[2] for b in soil) - min(b.lo[2] for b in soil)
+        return cls(W=W, T=T, x_p=pl.p0[0] - lo, D=T - tip, thickness=pl.thickness, z_range=z_range, depth=depth)
 
 
 def check_lattice(scene) -> None:
@@ -78,19 +80,23 @@ def check_lattice(scene) -> None:
 
 def reference_field(geom: PileGeometry, dx: float):
     """The Laplace head field (per unit H) of the scene's geometry (the pile with its
-    thickness), on a grid that fits it (2-D only: ConfigError for a 3-D pile)."""
+    thickness), on a grid that fits it; in 3-D the pile's width (warpsph.seepage3d, whose
+    pile spans the whole depth above the ground)."""
     from .seepage import solve_sheet_pile  # noqa: PLC0415
 
-    if geom.z_range is not None:
-        raise ConfigError("the Laplace reference and Terzaghi's prism method are 2-D; a 3-D pile has no "
-                          "reference here")
-
     step = dx
-    for _ in range(8):  # a spacing that divides W, T, x_p and D
-        faces = (geom.x_p - 0.5 * geom.thickness, geom.x_p + 0.5 * geom.thickness)
-        if all(abs(v / step - round(v / step)) < 1e-6 for v in (geom.W, geom.T, geom.D, *faces)):
+    sizes = (geom.W, geom.T, geom.D, geom.x_p - 0.5 * geom.thickness, geom.x_p + 0.5 * geom.thickness)
+    if geom.z_range is not None:
+        sizes += (geom.depth, *geom.z_range)
+    for _ in range(8):  # a spacing that divides them all
+        if all(abs(v / step - round(v / step)) < 1e-6 for v in sizes):
             break
         step /= 2.0
+    if geom.z_range is not None:
+        from .seepage3d import solve_sheet_pile_3d  # noqa: PLC0415
+
+        return solve_sheet_pile_3d(geom.W, geom.T, geom.x_p, geom.D, geom.depth, geom.z_range, H=1.0, dx=step,
+                                   thickness=geom.thickness)
     return solve_sheet_pile(geom.W, geom.T, geom.x_p, geom.D, H=1.0, dx=step, thickness=geom.thickness)
 
 
@@ -106,15 +112,16 @@ def reference_critical_head(scene, field=None) -> float:
 
 def reference_step(scene) -> float:
     """Grid spacing of the Laplace reference: dx/4, but not below D/120 (converged there:
-    the prism head changes by 0.12 % from D/60 to D/120)."""
-    return max(scene.solver.dx / 4.0, PileGeometry.from_scene(scene).D / 120.0)
+    the prism head changes by 0.12 % from D/60 to D/120). In 3-D dx/2, not below D/30 (the
+    cost; the prism head there: benchmarks/RESULTS.md, session 19)."""
+    D = PileGeometry.from_scene(scene).D
+    if scene.dim == 3:
+        return max(scene.solver.dx / 2.0, D / 30.0)
+    return max(scene.solver.dx / 4.0, D / 120.0)
 
 
 def reference_or_nan(scene, field=None) -> float:
-    """reference_critical_head, or nan where scipy (the reference solver's) is missing or
-    the scene is 3-D (no reference)."""
-    if scene.dim == 3:
-        return math.nan
+    """reference_critical_head, or nan where scipy (the reference solver's) is missing."""
     try:
         return reference_critical_head(scene, field)
     except ImportError:
