@@ -8,6 +8,8 @@
 #   OUT=... bash benchmarks/gpu_piping.sh ramps     # 0.04 and 0.02 m/s ramps at dx 5 / 2.5 mm for both sands, side by side
 #   OUT=... bash benchmarks/gpu_piping.sh consistent # the 'consistent' pore-pressure gradient against 'difference':
 #                                                   # critical heads by 0.02 m/s ramps, upward seepage at 4 and 8 s ramps
+#   OUT=... bash benchmarks/gpu_piping.sh 3d        # sheet-pile-3d: the head field against the 3-D Laplace reference
+#                                                   # (rigid, dx 5 and 2.5 mm), then the loose sand held at H = 0.22 m
 #   OUT=... bash benchmarks/gpu_piping.sh air       # three phases: critical head with air by ramp against the saturated
 #                                                   # sand, holds at 2.5 mm, air-escape at dx 5 / 2.5 mm, upward 2.5 mm
 set -uo pipefail
@@ -118,6 +120,14 @@ case ${1:-sweep} in
     wait
     for f in "$OUT"/sweep/*.txt; do echo "$(basename "$f"): $(tail -n 1 "$f")"; done
     tar czf "$OUT/consistent.tgz" -C "$OUT" sweep && rm -rf "$OUT/sweep" ;;
+  3d)
+    # one run at a time (the 2.5 mm tank is 2.6M particles); each writes its JSON after every frame
+    timeout 150 python3 benchmarks/sheet_pile_3d.py --device cuda:0 --dx 0.005 --rigid --t-end 0.4 --frames 8 \
+      --json "$OUT/sp3d_rigid_5mm.json" 2>&1 | tail -n 3
+    timeout 200 python3 benchmarks/sheet_pile_3d.py --device cuda:0 --dx 0.005 --t-end 1.0 --frames 20 \
+      --json "$OUT/sp3d_hold_5mm.json" 2>&1 | tail -n 3
+    timeout $(( T - 360 > 60 ? T - 360 : 60 )) python3 benchmarks/sheet_pile_3d.py --device cuda:0 --dx 0.0025 --rigid \
+      --t-end 0.4 --frames 8 --json "$OUT/sp3d_rigid_2p5mm.json" 2>&1 | tail -n 3 ;;
   air)
     # three layers were never checked captured on a GPU: direct launches unless RAMPGRAPH=--graph
     G=${RAMPGRAPH:---direct}

@@ -14,21 +14,10 @@ from warpsph.kernels_space import Plates, plate_blocks
 from warpsph.simulation import Simulation
 
 
-def thin_scene(dx=0.01, depth=0.04, width=(0.01, 0.03)):
-    """sheet-pile-3d cut to a slab ``depth`` deep at dx = 1 cm, with a pile 1 cm thick at
-    x = 0.205 m (faces on the 1 cm lattice) spanning ``width`` in the ground: ~8k particles."""
-    sc = warpsph.builtin_scene("sheet-pile-3d")
-    sc.solver.dx = dx
-    sc.domain.hi[2] = depth
-    for item in list(sc.block) + [sc.wall[0]]:
-        item.hi[2] = depth
-    for w in sc.wall[1:]:
-        w.p0[0] = w.p1[0] = 0.205
-        w.thickness = 0.01
-    sc.wall[1].width = list(width)
-    sc.reservoir.upstream = [0.0, 0.195]
-    sc.reservoir.downstream = [0.215, 0.4]
-    return rechecked(sc)
+def thin_scene():
+    """sheet-pile-3d cut to a slab 4 cm deep at dx = 1 cm, the pile 1 cm thick at x = 0.205 m
+    over z = 0.01 ... 0.03 m in the ground (piping.slab_3d): ~8k particles."""
+    return piping.slab_3d(dx=0.01, depth=0.04, width=(0.01, 0.03))
 
 
 def test_transfer_3d_against_a_reference_placement():

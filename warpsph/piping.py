@@ -63,6 +63,34 @@ class PileGeometry:
         return cls(W=W, T=T, x_p=pl.p0[0] - lo, D=T - tip, thickness=pl.thickness, z_range=z_range, depth=depth)
 
 
+def slab_3d(dx: float = 0.005, depth: float | None = None, width=None, rigid: bool = False):
+    """The built-in sheet-pile-3d, optionally cut to a slab ``depth`` deep [m] with the
+    embedded pile over ``width`` = (z0, z1) [m] (CPU sizes). At dx = 1 cm the pile is made
+    1 cm thick at x = 0.205 m, so that its faces lie on the lattice (check_lattice), and the
+    reservoirs' x-ranges end dx/2 from them. ``rigid``: soil law "rigid" (the seepage field alone)."""
+    from .config import rechecked  # noqa: PLC0415
+    from .scenes import builtin_scene  # noqa: PLC0415
+
+    sc = builtin_scene("sheet-pile-3d")
+    sc.solver.dx = dx
+    if depth is not None:
+        sc.domain.hi[2] = depth
+        for item in list(sc.block) + [w for w in sc.wall if w.kind == "box"]:
+            item.hi[2] = depth
+    plates = [w for w in sc.wall if w.kind == "plate"]
+    if width is not None:
+        plates[0].width = list(width)
+    if abs(dx - 0.01) < 1e-12:
+        for w in plates:
+            w.p0[0] = w.p1[0] = 0.205
+            w.thickness = 0.01
+        sc.reservoir.upstream = [0.0, 0.195]
+        sc.reservoir.downstream = [0.215, 0.4]
+    if rigid:
+        sc.soil.law = "rigid"
+    return rechecked(sc)
+
+
 def check_lattice(scene) -> None:
     """The pile's two faces must lie on lattice lines (whole multiples of dx from the soil
     block's left edge), so that the particle columns next to the pile sit dx/2 from its

@@ -1,0 +1,96 @@
+"""The 3-D sheet pile of finite width: the SPH head field against the 3-D Laplace reference.
+
+    python benchmarks/sheet_pile_3d.py [--dx 0.005] [--depth 0.2] [--width 0.05 0.15] [--rigid]
+        [--t-end 0.4] [--frames 8] [--device cuda:0] [--json out.json]
+
+The built-in sheet-pile-3d (or a slab of it, ``--depth``/``--width``: piping.slab_3d; at dx 1 cm
+the pile is 1 cm thick) runs to ``--t-end``; at each frame the pore water's head
+phi = (h - h_d)/(h_u - h_d), h = p/(rho_w g) + y, normalised by the reservoirs' measured heads
+(reservoir.free_water_heads), is compared with warpsph.seepage3d's Laplace solution of the same
+geometry (RMS over the pore water more than dx below the surface and more than dx from the pile),
+in the gaps round the pile's ends and behind it separately; and the mean head on the prism's
+base over the pile's width (piping.prism_base_head) with the reference's (what sets Terzaghi's
+H_c). With a deformable skeleton the prism heave is printed as well. The 2-D counterpart is
+VALIDATION.md case 11 (tests/test_coupling.py::test_sheet_pile_seepage_head_field).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+import warp as wp
+
+from warpsph import piping
+from warpsph.reservoir import free_water_heads
+from warpsph.simulation import Simulation
+
+G = 9.81
+
+
+def compare(frame, sc, geom, ref):
+    """RMS of phi - phi_ref (all, gaps, behind the pile), prism-base head against the reference."""
+    dx = sc.solver.dx
+    rho = sc.water.density
+    hu, hd = free_water_heads(frame, sc.reservoir, dx, rho, y_min=geom.T)
+    w = frame.layers["water"]
+    x = w["position"]
+    phi = (w["pressure"] / (rho * G) + x[:, 1] - hd) / (hu - hd)
+    z0, z1 = geom.z_range
+    near = ((np.abs(x[:, 0] - geom.x_p) < 0.5 * geom.thickness + dx) & (x[:, 1] > geom.T - geom.D - dx)
+            & (x[:, 2] > z0 - dx) & (x[:, 2] < z1 + dx))
+    pores = (x[:, 1] < geom.T - dx) & ~near
+    err = phi[pores] - ref.head_at(x[pores, 0], x[pores, 1], x[pores, 2])
+    zp = x[pores, 2]
+    gap = (zp < z0) | (zp > z1)
+    rms = lambda e: float(np.sqrt(np.mean(e**2))) if len(e) else float("nan")
+    ha = piping.prism_base_head(frame, geom, dx, rho, hd) / (hu - hd)
+    return {"H": hu - hd, "rms": rms(err), "rms_gaps": rms(err[gap]), "rms_behind": rms(err[~gap]),
+            "prism_head": ha, "prism_head_ref": ref.prism_excess_head()}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--dx", type=float, default=0.005)
+    ap.add_argument("--depth", type=float, help="slab depth [m] (default: the scene's 0.2 m)")
+    ap.add_argument("--width", type=float, nargs=2, help="the embedded pile's z-range [m] (default 0.05 0.15)")
+    ap.add_argument("--rigid", action="store_true", help="rigid skeleton: the seepage field alone")
+    ap.add_argument("--t-end", type=float, default=0.4)
+    ap.add_argument("--frames", type=int, default=8)
+    ap.add_argument("--device", default="cuda:0")
+    ap.add_argument("--json")
+    args = ap.parse_args(argv)
+    wp.config.quiet = True
+    sc = piping.slab_3d(args.dx, args.depth, args.width, rigid=args.rigid)
+    piping.check_lattice(sc)
+    geom = piping.PileGeometry.from_scene(sc)
+    t0 = time.perf_counter()
+    ref = piping.reference_field(geom, piping.reference_step(sc))
+    t_ref = time.perf_counter() - t0
+    sim = Simulation(sc, args.device)
+    n = sim.model.particle_count
+    print(f"sheet-pile-3d dx {args.dx} depth {sc.domain.hi[2]} pile z {geom.z_range} rigid {args.rigid}: "
+          f"{n:,} particles; reference grid {ref.dx} m ({ref.h.size:,} cells, {t_ref:.0f} s); "
+          f"H_c (prism over the width) {piping.reference_critical_head(sc, ref):.4f} m", flush=True)
+    rows = []
+    t0 = time.perf_counter()
+    for k in range(1, args.frames + 1):
+        t = args.t_end * k / args.frames
+        sim.advance_to(t)
+        fr = sim.frame()
+        row = {"t": t, **compare(fr, sc, geom, ref), "steps": sim.state.step, "wall": time.perf_counter() - t0}
+        if not args.rigid:
+            row["prism_heave"] = piping.prism_heave(fr, geom, args.dx)
+        rows.append(row)
+        print(json.dumps({k2: (round(v, 5) if isinstance(v, float) else v) for k2, v in row.items()}), flush=True)
+        if args.json:
+            with open(args.json, "w") as fh:
+                json.dump({"dx": args.dx, "depth": sc.domain.hi[2], "width": geom.z_range, "rigid": args.rigid,
+                           "particles": n, "device": args.device, "reference_dx": ref.dx, "rows": rows}, fh,
+                          indent=1)
+
+
+if __name__ == "__main__":
+    main()
