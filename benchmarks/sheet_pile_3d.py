@@ -1,7 +1,7 @@
 """The 3-D sheet pile of finite width: the SPH head field against the 3-D Laplace reference.
 
     python benchmarks/sheet_pile_3d.py [--dx 0.005] [--depth 0.2] [--width 0.05 0.15] [--rigid]
-        [--t-end 0.4] [--frames 8] [--device cuda:0] [--json out.json]
+        [--pore-shifting A] [--periodic-z] [--t-end 0.4] [--frames 8] [--device cuda:0] [--json out.json]
 
 The built-in sheet-pile-3d (or a slab of it, ``--depth``/``--width``: piping.slab_3d; at dx 1 cm
 the pile is 1 cm thick) runs to ``--t-end``; at each frame the pore water's head
@@ -24,6 +24,7 @@ import numpy as np
 import warp as wp
 
 from warpsph import piping
+from warpsph.config import rechecked
 from warpsph.reservoir import free_water_heads
 from warpsph.simulation import Simulation
 
@@ -57,6 +58,8 @@ def main(argv=None):
     ap.add_argument("--depth", type=float, help="slab depth [m] (default: the scene's 0.2 m)")
     ap.add_argument("--width", type=float, nargs=2, help="the embedded pile's z-range [m] (default 0.05 0.15)")
     ap.add_argument("--rigid", action="store_true", help="rigid skeleton: the seepage field alone")
+    ap.add_argument("--pore-shifting", type=float, help="water.pore_shifting (default: the scene's)")
+    ap.add_argument("--periodic-z", action="store_true", help="periodic along z (no walls at the slab's faces)")
     ap.add_argument("--t-end", type=float, default=0.4)
     ap.add_argument("--frames", type=int, default=8)
     ap.add_argument("--device", default="cuda:0")
@@ -64,6 +67,11 @@ def main(argv=None):
     args = ap.parse_args(argv)
     wp.config.quiet = True
     sc = piping.slab_3d(args.dx, args.depth, args.width, rigid=args.rigid)
+    if args.pore_shifting is not None:
+        sc.water.pore_shifting = args.pore_shifting
+    if args.periodic_z:
+        sc.domain.periodic[2] = True
+    sc = rechecked(sc)
     piping.check_lattice(sc)
     geom = piping.PileGeometry.from_scene(sc)
     t0 = time.perf_counter()
@@ -88,6 +96,7 @@ def main(argv=None):
         if args.json:
             with open(args.json, "w") as fh:
                 json.dump({"dx": args.dx, "depth": sc.domain.hi[2], "width": geom.z_range, "rigid": args.rigid,
+                           "pore_shifting": sc.water.pore_shifting, "periodic_z": sc.domain.periodic[2],
                            "particles": n, "device": args.device, "reference_dx": ref.dx, "rows": rows}, fh,
                           indent=1)
 
