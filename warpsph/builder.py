@@ -336,8 +336,7 @@ class ModelBuilder:
         space.periodic = wp.vec3i(*[int(p) for p in self.periodic])
         space.image_count = 3 ** sum(self.periodic)
 
-        blocking = self._blocking_plates()
-        plates = _plates_struct(blocking, self.dim, device)
+        plates = _plates_struct(self._plates, self.dim, device)
         guards = _plates_struct(self._guards, self.dim, device)
         n_open = sum(seen is None for seen in self._plate_seen)  # plates every layer sees come first
 
@@ -360,7 +359,7 @@ class ModelBuilder:
             if not sel.all():
                 layer_walls[name] = make(sel)
             if n_open < len(self._plates) and not all(sees(seen) for seen in self._plate_seen):
-                layer_plates[name] = _plates_struct(blocking, self.dim, device)
+                layer_plates[name] = _plates_struct(self._plates, self.dim, device)
                 layer_plates[name].count = n_open + sum(sees(seen) for seen in self._plate_seen[n_open:])
             gsel = [sees(seen) for seen in self._guard_seen]
             if not all(gsel):
@@ -371,42 +370,6 @@ class ModelBuilder:
                      plates=plates, plate_count=len(self._plates), guards=guards, walls=wm, layers=layers,
                      grid_dims=tuple(dims), layer_walls=layer_walls, layer_plates=layer_plates,
                      layer_guards=layer_guards)
-
-    def _blocking_plates(self) -> list:
-        """The plates as the kernels' pair tests see them: a plate edge that lies on the domain's
-        boundary is extended past it (by the domain's size), so that the plate also separates
-        the ghosts behind that box face from the fluid across it. Without this a box ghost next
-        to the plate averaged the pressures of both sides, a leak along the wall (the 3-D tank's
-        z-faces cross its pile; in 2-D a plate standing on the floor). Ghosts, solid and guards
-        keep the true extent."""
-        lo, hi = self.domain_lo, self.domain_hi
-        size = float(np.max(hi - lo))
-
-        def on_face(corners, unit):
-            """The edge lies on a box face that ``unit`` (the plate's direction away from
-            the edge) crosses: every corner on lo[k] or every corner on hi[k], unit mostly along k."""
-            for k in range(self.dim):
-                if abs(unit[k]) > 0.5:
-                    for bound in (lo[k], hi[k]):
-                        if all(abs(c[k] - bound) < 1e-9 * size for c in corners):
-                            return True
-            return False
-
-        out = []
-        for p in self._plates:
-            p0, vecs = p.p0.copy(), [p.u.copy(), p.v.copy()]
-            for j in range(2 if self.dim == 3 else 1):  # 2-D: infinite in z already
-                vec, other = vecs[j], (p.v if j == 0 else p.u)
-                unit = vec / np.linalg.norm(vec)
-                start = [p.p0] if self.dim == 2 else [p.p0, p.p0 + other]
-                end = [c + (p.u if j == 0 else p.v) for c in start]
-                if on_face(start, -unit):
-                    p0 = p0 - size * unit
-                    vec += size * unit
-                if on_face(end, unit):
-                    vec += size * unit
-            out.append(geometry.Plate(p0, vecs[0], vecs[1], p.normal, p.thickness))
-        return out
 
     def _order_plates(self):
         """Put the plates every layer sees first (a layer's Plates struct is then a prefix:

@@ -32,7 +32,7 @@ from __future__ import annotations
 import warp as wp
 
 from .kernels_space import (Plates, Space, Walls, image_shift, image_valid, kernel_f, kernel_w, pair_in_reach,
-                            ghost_sees, plate_blocks, plate_ghost_seen, wall_in_reach, walls_near, wrap_periodic)
+                            plate_blocks, plate_ghost_seen, plate_side_sees, wall_in_reach, walls_near, wrap_periodic)
 from .kernels_water import plate_crossed_normal
 
 wp.set_module_options({"enable_backward": False})
@@ -118,7 +118,7 @@ def soil_wall_porosity(
             r = wp.length(d)
             hab = 0.5 * (cp.h0 + hs[s])
             if r < 2.0 * hab:
-                if not ghost_sees(plates, tag, q, xs[s]):
+                if not plate_side_sees(plates, tag, xs[s]):
                     continue
                 wgt = kernel_w(space, r, hab)
                 sw += wgt

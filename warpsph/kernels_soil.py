@@ -11,7 +11,7 @@ import warp as wp
 
 from .kernels_constitutive import SoilLaw, jaumann_elastic_trial, plastic_increment, return_map
 from .kernels_space import (Plates, Space, Walls, image_shift, image_valid, kernel_f, kernel_w, pair_in_reach,
-                            ghost_sees, wall_in_reach, walls_near)
+                            plate_side_sees, wall_in_reach, walls_near)
 
 wp.set_module_options({"enable_backward": False})
 
@@ -190,7 +190,7 @@ def soil_wall_ghosts(
             r = wp.length(d)
             hab = 0.5 * (soil.h0 + h[f])
             if r < 2.0 * hab:
-                if not ghost_sees(plates, tag, q, x[f]):
+                if not plate_side_sees(plates, tag, x[f]):
                     continue
                 wgt = kernel_w(space, r, hab)
                 sw += wgt

@@ -148,19 +148,6 @@ def plate_side_sees(plates: Plates, side_tag: int, x: wp.vec3) -> bool:
 
 
 @wp.func
-def ghost_sees(plates: Plates, side_tag: int, xw: wp.vec3, xf: wp.vec3) -> bool:
-    """Whether the wall particle at xw (with this side tag) takes values from the fluid point
-    xf (its Shepard sums): a plate ghost from its own side (plate_side_sees); an ordinary
-    ghost from the fluid no plate separates it from (a box wall crossing a plate: without
-    this its ghosts averaged both sides' pressures, a leak along the wall)."""
-    if side_tag < 0:
-        if plates.count > 0:
-            return not plate_blocks(plates, xw, xf)
-        return True
-    return plate_side_sees(plates, side_tag, xf)
-
-
-@wp.func
 def pair_in_reach(plates: Plates, xa: wp.vec3, xb: wp.vec3, r2: float, hab: float) -> bool:
     """A distinct neighbour (r > 0) inside the support 2 h_ab and not behind a plate."""
     if r2 >= 4.0 * hab * hab or r2 == 0.0:
@@ -177,12 +164,9 @@ def plate_ghost_seen(plates: Plates, side_tag: int, x: wp.vec3, xw: wp.vec3) -> 
     plate's thickness, in the other side's region), only through the plate. A thin
     plate's ghosts reach past its far face; a point below the tip would otherwise see
     them and the real particles there both (double support: the particle under the
-    tip was pushed down ~1.7 mm in 0.3 s with no seepage). An ordinary ghost (a box
-    wall's) is seen unless a plate lies between (a box wall crossing a plate, 3-D). (A
-    ghost's own Shepard sums use ghost_sees.)"""
-    if side_tag < 0:  # an ordinary ghost: unless a plate lies between
-        if plates.count > 0:
-            return not plate_blocks(plates, x, xw)
+    tip was pushed down ~1.7 mm in 0.3 s with no seepage). (A ghost's own Shepard
+    sums over the soil or water still use plate_side_sees alone.)"""
+    if side_tag < 0:
         return True
     if not plate_side_sees(plates, side_tag, x):
         return False

@@ -11,7 +11,7 @@ from __future__ import annotations
 import warp as wp
 
 from .kernels_space import (Plates, Space, Walls, image_shift, image_valid, kernel_f, kernel_w, pair_in_reach,
-                            ghost_sees, plate_blocks, plate_ghost_seen, wall_in_reach, walls_near, wrap_periodic)
+                            plate_blocks, plate_ghost_seen, plate_side_sees, wall_in_reach, walls_near, wrap_periodic)
 
 wp.set_module_options({"enable_backward": False})
 
@@ -428,7 +428,7 @@ def water_wall_ghosts(
             r = wp.length(d)
             hab = 0.5 * (wat.h0 + h[f])
             if r < 2.0 * hab:
-                if not ghost_sees(plates, tag, q, x[f]):
+                if not plate_side_sees(plates, tag, x[f]):
                     continue
                 wgt = kernel_w(space, r, hab)
                 sw += wgt
