@@ -133,3 +133,41 @@ def test_thin_3d_tank_moves_water_round_and_keeps_its_ledger():
     h2 = seepage.critical_head_for_void_ratio(seepage.solve_sheet_pile(0.4, 0.15, 0.205, 0.075, dx=0.005,
                                                                        thickness=0.01), 0.075, 0.9)
     assert 0.5 * h2 < h3 < h2, (h3, h2)
+
+
+def test_box_ghosts_do_not_mix_the_sides_of_a_plate():
+    """A full-depth plate between 0.4 m and 0.2 m of still water in a 3-D box: the ghosts
+    behind the box's z-faces next to the plate take their pressure from their own side only
+    (ModelBuilder._side_box_ghosts: they become ghosts of the plate's side they lie on; the
+    plate's own ghosts continue into the wall, Plate.ghosts(beyond=...)).
+    Reference: the Adami extrapolation of the hydrostatic start, p_w = rho g (H_side - y_w),
+    to 0.1 % of rho g H_side (float32 sums). As ordinary ghosts they averaged both sides:
+    0.5 % off next to the plate at this dx (2.5 cm, h/dx 1.3: the far side's weights are small)."""
+    from warpsph.builder import ModelBuilder
+    from warpsph.config import MaterialWater, SolverConfig
+    from warpsph.solver import Solver
+
+    dx, xp, G = 0.025, 0.3125, 9.81
+    b = ModelBuilder(3, dx, [0, 0, 0], [0.625, 0.6, 0.1])
+    b.add_water(MaterialWater(sound_speed=20.0, artificial_viscosity=0.05, density_diffusion=0.1))
+    b.add_block("water", [0, 0, 0], [0.3, 0.4, 0.1])
+    b.add_block("water", [0.325, 0, 0], [0.625, 0.2, 0.1])
+    b.add_wall_box([0, 0, 0], [0.625, 0.6, 0.1], open_sides=["y+"])
+    b.add_wall_plate([xp, 0.0, 0.0], [xp, 0.6, 0.0], thickness=dx)
+    model = b.finalize("cpu")
+    solver = Solver(model, SolverConfig(dx=dx, gravity=[0.0, -G, 0.0]))
+    state = model.state()
+    solver.initialize(state)
+    lay = solver.layers[0]
+    xw = lay.wm.position.numpy()
+    pw = state.layers["water"].wall_pressure.numpy()
+    h = model.layers["water"].smoothing_length
+    side = lay.wm.side.numpy()
+    behind = np.maximum(-xw[:, 2], xw[:, 2] - 0.1)  # depth behind a z-face; the third layer is out of reach
+    own = (side >= 0) & ((side % 2 == 0) == (xw[:, 0] > xp))  # not the plate's ghosts past its far face
+    sel = (own & (behind > 0) & (behind < 2 * dx) & (np.abs(xw[:, 0] - xp) < 2 * h)
+           & (np.abs(xw[:, 0] - xp) > 0.5 * dx) & (xw[:, 1] > 0.05) & (xw[:, 1] < 0.15))
+    assert sel.sum() >= 16
+    depth = np.where(xw[sel, 0] < xp, 0.4, 0.2)
+    ref = 1000.0 * G * (depth - xw[sel, 1])
+    assert np.all(np.abs(pw[sel] - ref) < 1e-3 * 1000.0 * G * depth), np.c_[xw[sel], pw[sel], ref]

@@ -262,7 +262,12 @@ class ModelBuilder:
         elif thickness > 0.0:  # 3-D: the tip, the far end and the two side edges
             caps = plate.end_faces()
         self._add_guards([plate] + caps, seen_by)
-        for pos, normal, tag in plate.ghosts(self.dx, self.dim, layers or self.default_wall_layers, k):
+        beyond = (0.0, 0.0)
+        if self.dim == 3 and not self.periodic[2]:  # into the box's z-walls where the plate meets them
+            deep = (layers or self.default_wall_layers) * self.dx
+            tol = 1e-9 * float(self.domain_hi[2] - self.domain_lo[2])
+            beyond = (deep if z0 <= self.domain_lo[2] + tol else 0.0, deep if z1 >= self.domain_hi[2] - tol else 0.0)
+        for pos, normal, tag in plate.ghosts(self.dx, self.dim, layers or self.default_wall_layers, k, beyond):
             self._wall(pos, normal, slip, velocity, side=tag, seen_by=seen_by)
 
     # ---- finalize -------------------------------------------------------------
@@ -295,6 +300,8 @@ class ModelBuilder:
         wall_seen = [seen for w, seen in zip(self._walls, self._wall_seen) for _ in range(len(w))]
         h0 = self.smoothing_length
         radius = SUPPORT * h0 * (VARIABLE_H_LIMIT if self.variable_h else 1.0)
+        if self.dim == 3:
+            walls, wall_seen = self._side_box_ghosts(walls, wall_seen, radius)
         layers = {}
         with_soil = any(lay["phase"] == PHASE_SOIL and lay["x"] for lay in self._layers.values())
         with_air = any(lay["phase"] == PHASE_AIR and lay["x"] for lay in self._layers.values())
@@ -370,6 +377,35 @@ class ModelBuilder:
                      plates=plates, plate_count=len(self._plates), guards=guards, walls=wm, layers=layers,
                      grid_dims=tuple(dims), layer_walls=layer_walls, layer_plates=layer_plates,
                      layer_guards=layer_guards)
+
+    def _side_box_ghosts(self, walls, wall_seen, radius: float):
+        """3-D, where a plate (seen by every layer) meets a box z-face: the face's ghosts within
+        ``radius`` of the plate's mid-plane, over the plate's height, become ghosts of the side
+        they lie on (tag 2k + s), and those inside the plate's thickness are dropped (the plate's
+        own ghosts, carried into the wall by ``Plate.ghosts(beyond=...)``, fill it for each side).
+        Each side then sees a full support of its own ghosts in the corner. As ordinary ghosts
+        they served both sides across the pile (benchmarks/RESULTS.md, session 19). Returns the
+        walls and their seen_by list with the dropped ghosts removed."""
+        lo, hi = self.domain_lo, self.domain_hi
+        tol = 1e-9 * float(np.max(hi - lo))
+        z = walls.position[:, 2]
+        behind_z = (z < lo[2] - tol) | (z > hi[2] + tol)
+        keep = np.ones(len(walls), bool)
+        for k, (p, seen) in enumerate(zip(self._plates, self._plate_seen)):
+            if seen is not None or self.periodic[2]:
+                continue
+            z0, z1 = p.p0[2], p.p0[2] + p.v[2]
+            s, a, _ = p.coords(walls.position)
+            near = (walls.side < 0) & (np.abs(s) < radius + 0.5 * p.thickness) & (a >= 0.0) & (a <= 1.0)
+            near &= ((z < lo[2] - tol) & (z0 <= lo[2] + tol)) | ((z > hi[2] + tol) & (z1 >= hi[2] - tol))
+            near &= behind_z
+            walls.side[near] = 2 * k + (s[near] < 0.0).astype(np.int32)
+            keep &= ~(near & (np.abs(s) < 0.5 * p.thickness - 1e-6 * self.dx))
+        if keep.all():
+            return walls, wall_seen
+        cut = geometry.WallParticles(*[getattr(walls, f)[keep] for f in
+                                       ("position", "normal", "side", "slip", "velocity", "mirror")])
+        return cut, [sn for sn, ok in zip(wall_seen, keep) if ok]
 
     def _order_plates(self):
         """Put the plates every layer sees first (a layer's Plates struct is then a prefix:

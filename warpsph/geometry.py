@@ -270,10 +270,13 @@ class Plate:
             inside &= (b >= 0.0) & (b <= 1.0)
         return inside
 
-    def ghosts(self, dx: float, dim: int, layers: int, plate_index: int):
+    def ghosts(self, dx: float, dim: int, layers: int, plate_index: int, beyond=(0.0, 0.0)):
         """Ghost particles for each side: ``layers`` deep behind each face (through the whole
-        thickness of a thicker plate), over the plate's extent."""
-        corners = [self.p0, self.p0 + self.u, self.p0 + self.v, self.p0 + self.u + self.v]
+        thickness of a thicker plate), over the plate's extent; in 3-D ``beyond`` [m] carries
+        them past its b = 0 and b = 1 edges (into the wall behind a box face the plate stands on)."""
+        lv = float(np.linalg.norm(self.v)) if dim == 3 else 1.0
+        b0, b1 = -beyond[0] / lv, 1.0 + beyond[1] / lv
+        corners = [self.p0 + self.v * bb + self.u * aa for aa in (0.0, 1.0) for bb in (b0, b1)]
         reach = 0.5 * self.thickness + max(layers * dx, self.thickness) + dx
         lo = np.min(corners, axis=0) - reach
         hi = np.max(corners, axis=0) + reach
@@ -283,7 +286,7 @@ class Plate:
         s, a, b = self.coords(cand)
         ok = (a >= 0.0) & (a <= 1.0 + 1e-9)
         if dim == 3:
-            ok &= (b >= 0.0) & (b <= 1.0 + 1e-9)
+            ok &= (b >= b0) & (b <= b1 + 1e-9)
         half = 0.5 * self.thickness
         deep = max(layers * dx, self.thickness)
         out = []
