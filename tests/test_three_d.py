@@ -171,3 +171,24 @@ def test_box_ghosts_do_not_mix_the_sides_of_a_plate():
     depth = np.where(xw[sel, 0] < xp, 0.4, 0.2)
     ref = 1000.0 * G * (depth - xw[sel, 1])
     assert np.all(np.abs(pw[sel] - ref) < 1e-3 * 1000.0 * G * depth), np.c_[xw[sel], pw[sel], ref]
+
+
+def test_junction_ghosts_are_not_doubled():
+    """Where the 3-D tank's pile meets its z-faces the box's ghosts inside the plate are dropped
+    and the plate's ghosts continue into the wall: no two ghosts of one side (or two ordinary
+    ghosts) share a site, in the tank and in a copy whose pile is a screen (seen by the soil
+    only: no continuation, the box's ghosts stay ordinary)."""
+    for screen in (False, True):
+        sc = thin_scene()
+        if screen:
+            sc.wall[1].seen_by = ["soil"]
+            sc.wall[2].seen_by = ["soil"]
+        model = builder_from_scene(rechecked(sc)).finalize("cpu")
+        x, side = model.walls.position.numpy(), model.walls.side.numpy()
+        key = np.round(x / 1e-4).astype(np.int64)
+        for tag in np.unique(side):
+            k = key[side == tag]
+            assert len(np.unique(k, axis=0)) == len(k), (screen, tag)
+        if screen:
+            behind_z = (x[:, 2] < 0) | (x[:, 2] > 0.04)
+            assert (side[behind_z] == -1).all()

@@ -263,7 +263,8 @@ class ModelBuilder:
             caps = plate.end_faces()
         self._add_guards([plate] + caps, seen_by)
         beyond = (0.0, 0.0)
-        if self.dim == 3 and not self.periodic[2]:  # into the box's z-walls where the plate meets them
+        if self.dim == 3 and not self.periodic[2] and seen_by is None:  # into the box's z-walls it meets
+            # (a screen seen by some layers keeps the box's ordinary ghosts there: _side_box_ghosts)
             deep = (layers or self.default_wall_layers) * self.dx
             tol = 1e-9 * float(self.domain_hi[2] - self.domain_lo[2])
             beyond = (deep if z0 <= self.domain_lo[2] + tol else 0.0, deep if z1 >= self.domain_hi[2] - tol else 0.0)
@@ -396,7 +397,8 @@ class ModelBuilder:
                 continue
             z0, z1 = p.p0[2], p.p0[2] + p.v[2]
             s, a, _ = p.coords(walls.position)
-            near = (walls.side < 0) & (np.abs(s) < radius + 0.5 * p.thickness) & (a >= 0.0) & (a <= 1.0)
+            band = max(radius, self.default_wall_layers * self.dx, p.thickness) + 0.5 * p.thickness  # the plate's ghosts' reach
+            near = (walls.side < 0) & (np.abs(s) < band) & (a >= 0.0) & (a <= 1.0)
             near &= ((z < lo[2] - tol) & (z0 <= lo[2] + tol)) | ((z > hi[2] + tol) & (z1 >= hi[2] - tol))
             near &= behind_z
             walls.side[near] = 2 * k + (s[near] < 0.0).astype(np.int32)

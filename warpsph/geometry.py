@@ -298,7 +298,7 @@ class Plate:
             # upward-seepage at dx 2.5 mm: a 6-dx sheet); the deeper ghosts lie beyond the reach of
             # the points alongside the plate.
             depth = half - sgn * s  # distance behind the face, >0 inside
-            sel = ok & (depth > 0.0) & (depth < deep)
+            sel = ok & (depth > 1e-6 * dx) & (depth < deep)  # (the tolerance: as ModelBuilder._side_box_ghosts')
             pos = cand[sel]
             normal = np.repeat((sgn * self.normal)[None], len(pos), 0)
             tag = np.full(len(pos), 2 * plate_index + side, np.int32)

@@ -178,6 +178,11 @@ def plate_ghost_seen(plates: Plates, side_tag: int, x: wp.vec3, xw: wp.vec3) -> 
     else:
         far = sw - plates.half[k]
     if far > 1.0e-6 * plates.half[k]:
+        if plates.planar == 0:  # 3-D: a ghost carried into the wall past the plate's edge (b outside [0, 1],
+            v = plates.v[k]     # behind a box face, where no fluid lives) fills its side's corner: seen
+            b = wp.dot(xw - plates.p0[k], v) / wp.dot(v, v)
+            if b < 0.0 or b > 1.0:
+                return True
         return plate_blocks(plates, x, xw)
     return True
 

@@ -98,6 +98,10 @@ def check_lattice(scene) -> None:
     built-in tanks: it is pushed off and reads as heave). Raises ConfigError naming solver.dx."""
     geom = PileGeometry.from_scene(scene)
     dx = scene.solver.dx
+    for end in geom.z_range or ():  # 3-D: the pile's ends on lattice planes too (whole columns in the gaps)
+        if abs(end / dx - round(end / dx)) > 1e-4:
+            raise ConfigError(f"solver.dx = {dx:g}: the pile's end z = {end:g} m (wall width) is not a whole number "
+                              "of dx; use a dx that divides the plate's width ends")
     for face in (geom.x_p - 0.5 * geom.thickness, geom.x_p + 0.5 * geom.thickness):
         k = face / dx
         if abs(k - round(k)) > 1e-4:

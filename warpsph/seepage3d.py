@@ -65,6 +65,8 @@ class SeepageField3D:
         cell-centre break points between them, as in 2-D (SeepageField.prism_excess_head),
         so a full-width pile gives the 2-D value."""
         width = 0.5 * self.D if width is None else float(width)
+        if not 0.0 < width <= self.W - self.face:
+            raise ValueError(f"width must be in (0, W - face], got {width}")
         a, b = self.face, self.face + width
         xs = np.unique(np.concatenate([[a, b], self.x[(self.x > a) & (self.x < b)]]))
         z0, z1 = self.width
