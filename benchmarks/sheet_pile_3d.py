@@ -24,7 +24,7 @@ import numpy as np
 import warp as wp
 
 from warpsph import piping
-from warpsph.config import rechecked
+from warpsph.config import ConfigError, rechecked
 from warpsph.reservoir import free_water_heads
 from warpsph.simulation import Simulation
 
@@ -66,13 +66,16 @@ def main(argv=None):
     ap.add_argument("--json")
     args = ap.parse_args(argv)
     wp.config.quiet = True
-    sc = piping.slab_3d(args.dx, args.depth, args.width, rigid=args.rigid)
-    if args.pore_shifting is not None:
-        sc.water.pore_shifting = args.pore_shifting
-    if args.periodic_z:
-        sc.domain.periodic[2] = True
-    sc = rechecked(sc)
-    piping.check_lattice(sc)
+    try:
+        sc = piping.slab_3d(args.dx, args.depth, args.width, rigid=args.rigid)
+        if args.pore_shifting is not None:
+            sc.water.pore_shifting = args.pore_shifting
+        if args.periodic_z:
+            sc.domain.periodic[2] = True
+        sc = rechecked(sc)
+        piping.check_lattice(sc)
+    except ConfigError as e:  # the overrides checked by name and range
+        ap.error(str(e))
     geom = piping.PileGeometry.from_scene(sc)
     t0 = time.perf_counter()
     ref = piping.reference_field(geom, piping.reference_step(sc))

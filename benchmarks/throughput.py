@@ -63,7 +63,7 @@ def dam_break_3d_scene(n_fluid: float):
 
 def piping_3d_scene(n_total: float):
     """The built-in sheet-pile-3d at the dx that divides 5 mm and gives at least ~n_total
-    particles of both layers (325,000 at dx = 5 mm; 8.8M at 5/3 mm, the first at >= 5M)."""
+    particles of both layers (325,000 at dx = 5 mm; about 27 x that, 8.8M, at 5/3 mm, the first dx at >= 5M)."""
     sc = warpsph.builtin_scene("sheet-pile-3d")
     per5 = max(1, math.ceil((n_total / 327_680.0) ** (1.0 / 3.0) - 1e-9))
     sc.solver.dx = 0.005 / per5

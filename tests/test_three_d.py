@@ -56,6 +56,14 @@ def test_transfer_3d_against_a_reference_placement():
         y0 = grid[max(cz - 1, 0):cz + 2, max(cx - 1, 0):cx + 2].max()
         ref.append((0.005 + 0.01 * cx, y0 + (row + 1) * 0.01, 0.055 + 0.01 * cz))
     got = x.numpy()[:k]
+    # reservoir_top bins the upstream free water by (x, z) column: its highest particle per column
+    pts = np.array([[0.005, 0.30, 0.055], [0.005, 0.33, 0.055], [0.025, 0.28, 0.055], [0.015, 0.31, 0.065],
+                    [0.025, 0.40, 0.065], [0.05, 0.50, 0.055]], np.float32)  # the last: outside the x-range
+    top2 = wp.full(6, -1.0e30, dtype=float, device="cpu")
+    wp.launch(kr.reservoir_top, dim=len(pts), device="cpu",
+              inputs=[r, wp.array(pts, dtype=wp.vec3, device="cpu"), wp.ones(len(pts), dtype=float, device="cpu")],
+              outputs=[top2])
+    np.testing.assert_allclose(top2.numpy(), [0.33, -1.0e30, 0.28, -1.0e30, 0.31, 0.40], rtol=1e-6)
     np.testing.assert_allclose(sorted(map(tuple, got)), sorted(ref), atol=1e-6)
     np.testing.assert_array_equal(x.numpy()[k], np.float32([0.15, 0.19, 0.06]))  # below the level: stays
 
@@ -114,7 +122,7 @@ def test_thin_3d_tank_moves_water_round_and_keeps_its_ledger():
     assert len(f["id"]) == len(f0["id"]) and f["mass"].sum() == pytest.approx(f0["mass"].sum(), rel=1e-6)
     x0, x = f0["position"], f["position"]
     jumped = (x0[:, 0] > 0.21) & (x[:, 0] < 0.195)  # from beyond the downstream face to upstream
-    assert jumped.sum() >= 4 * 19  # at least the two rows above 0.23 m over the downstream reservoir
+    assert jumped.sum() >= 2 * 19 * 4  # at least the two rows above 0.23 m: 19 x-columns by 4 z-columns
     np.testing.assert_allclose(sim.reservoirs.moved_mass(), f0["mass"][jumped].sum(), rtol=1e-6)
     zc = (x[jumped, 2] - 0.005) / 0.01
     assert np.allclose(zc, np.round(zc), atol=1e-3) and x[jumped, 2].min() > 0 and x[jumped, 2].max() < 0.04
@@ -133,6 +141,9 @@ def test_thin_3d_tank_moves_water_round_and_keeps_its_ledger():
     h2 = seepage.critical_head_for_void_ratio(seepage.solve_sheet_pile(0.4, 0.15, 0.205, 0.075, dx=0.005,
                                                                        thickness=0.01), 0.075, 0.9)
     assert 0.5 * h2 < h3 < h2, (h3, h2)
+    # the 3-D path with the pile across the whole depth is the 2-D problem: the same head
+    full = piping.slab_3d(dx=0.01, depth=0.04, width=(0.0, 0.04))
+    assert piping.reference_critical_head(full) == pytest.approx(h2, rel=1e-6)
 
 
 def test_box_ghosts_do_not_mix_the_sides_of_a_plate():

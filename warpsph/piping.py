@@ -58,6 +58,9 @@ class PileGeometry:
             raise ConfigError(f"wall plate: its tip y = {tip} must lie inside the soil (0, {T}) [m]")
         z_range = depth = None
         if scene.dim == 3:
+            if min(b.lo[2] for b in soil) != 0.0:
+                raise ConfigError(f"scene {scene.scene.name!r}: in 3-D piping needs the soil to start at z = 0 (the "
+                                  "pile's width and the reference are measured from there)")
             z_range = tuple(pl.width) if pl.width is not None else (scene.domain.lo[2], scene.domain.hi[2])
             depth = max(b.hi[2] for b in soil) - min(b.lo[2] for b in soil)
         return cls(W=W, T=T, x_p=pl.p0[0] - lo, D=T - tip, thickness=pl.thickness, z_range=z_range, depth=depth)
@@ -65,9 +68,11 @@ class PileGeometry:
 
 def slab_3d(dx: float = 0.005, depth: float | None = None, width=None, rigid: bool = False):
     """The built-in sheet-pile-3d, optionally cut to a slab ``depth`` deep [m] with the
-    embedded pile over ``width`` = (z0, z1) [m] (CPU sizes). At dx = 1 cm the pile is made
-    1 cm thick at x = 0.205 m, so that its faces lie on the lattice (check_lattice), and the
-    reservoirs' x-ranges end dx/2 from them. ``rigid``: soil law "rigid" (the seepage field alone)."""
+    embedded pile over ``width`` = (z0, z1) [m] (CPU sizes). Where the scene's 5 mm pile has
+    its faces off the dx lattice (e.g. dx = 1 cm), the pile is made a whole number of dx
+    thick (at least one) from its upstream face x = 0.2 m, so that check_lattice holds, and the
+    reservoirs' x-ranges end dx/2 from its faces. ``rigid``: soil law "rigid" (the seepage
+    field alone)."""
     from .config import rechecked  # noqa: PLC0415
     from .scenes import builtin_scene  # noqa: PLC0415
 
@@ -80,12 +85,16 @@ def slab_3d(dx: float = 0.005, depth: float | None = None, width=None, rigid: bo
     plates = [w for w in sc.wall if w.kind == "plate"]
     if width is not None:
         plates[0].width = list(width)
-    if abs(dx - 0.01) < 1e-12:
+    face = plates[0].p0[0] - 0.5 * plates[0].thickness  # the upstream face, 0.2 m
+    off = lambda v: abs(v / dx - round(v / dx)) > 1e-4  # noqa: E731
+    if off(face) or off(face + plates[0].thickness):
+        t = max(1, round(plates[0].thickness / dx)) * dx
+        face = round(face / dx) * dx
         for w in plates:
-            w.p0[0] = w.p1[0] = 0.205
-            w.thickness = 0.01
-        sc.reservoir.upstream = [0.0, 0.195]
-        sc.reservoir.downstream = [0.215, 0.4]
+            w.p0[0] = w.p1[0] = face + 0.5 * t
+            w.thickness = t
+        sc.reservoir.upstream = [sc.reservoir.upstream[0], face - 0.5 * dx]
+        sc.reservoir.downstream = [face + t + 0.5 * dx, sc.reservoir.downstream[1]]
     if rigid:
         sc.soil.law = "rigid"
     return rechecked(sc)
