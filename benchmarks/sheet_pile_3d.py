@@ -10,7 +10,8 @@ phi = (h - h_d)/(h_u - h_d), h = p/(rho_w g) + y, normalised by the reservoirs' 
 geometry (RMS over the pore water more than dx below the surface and more than dx from the pile),
 in the gaps round the pile's ends and behind it separately; and the mean head on the prism's
 base over the pile's width (piping.prism_base_head) with the reference's (what sets Terzaghi's
-H_c). With a deformable skeleton the prism heave is printed as well. The 2-D counterpart is
+H_c). Each also normalised by the reservoirs' heads at the soil surface (``*_surface``), the
+Laplace problem's boundary values. With a deformable skeleton the prism heave is printed as well. The 2-D counterpart is
 VALIDATION.md case 11 (tests/test_coupling.py::test_sheet_pile_seepage_head_field).
 """
 
@@ -32,24 +33,36 @@ G = 9.81
 
 
 def compare(frame, sc, geom, ref):
-    """RMS of phi - phi_ref (all, gaps, behind the pile), prism-base head against the reference."""
+    """RMS of phi - phi_ref (all, gaps, behind the pile), prism-base head against the reference;
+    phi normalised by the reservoirs' median heads, and (``*_surface``) by their heads at the soil
+    surface (free_water_heads(at=T): the Laplace problem's boundary values, which the free water's
+    median misses in 3-D by the lattice moment's drift of h with depth, docs/THEORY.md section 7)."""
     dx = sc.solver.dx
     rho = sc.water.density
-    hu, hd = free_water_heads(frame, sc.reservoir, dx, rho, y_min=geom.T)
     w = frame.layers["water"]
     x = w["position"]
-    phi = (w["pressure"] / (rho * G) + x[:, 1] - hd) / (hu - hd)
-    z0, z1 = geom.z_range
-    near = ((np.abs(x[:, 0] - geom.x_p) < 0.5 * geom.thickness + dx) & (x[:, 1] > geom.T - geom.D - dx)
-            & (x[:, 2] > z0 - dx) & (x[:, 2] < z1 + dx))
+    near = (np.abs(x[:, 0] - geom.x_p) < 0.5 * geom.thickness + dx) & (x[:, 1] > geom.T - geom.D - dx)
+    if geom.z_range is not None:
+        z0, z1 = geom.z_range
+        near &= (x[:, 2] > z0 - dx) & (x[:, 2] < z1 + dx)
     pores = (x[:, 1] < geom.T - dx) & ~near
-    err = phi[pores] - ref.head_at(x[pores, 0], x[pores, 1], x[pores, 2])
-    zp = x[pores, 2]
-    gap = (zp < z0) | (zp > z1)
-    rms = lambda e: float(np.sqrt(np.mean(e**2))) if len(e) else float("nan")
-    ha = piping.prism_base_head(frame, geom, dx, rho, hd) / (hu - hd)
-    return {"H": hu - hd, "rms": rms(err), "rms_gaps": rms(err[gap]), "rms_behind": rms(err[~gap]),
-            "prism_head": ha, "prism_head_ref": ref.prism_excess_head()}
+    if geom.z_range is None:  # the 2-D section: no gaps
+        gap = np.zeros(int(pores.sum()), bool)
+        ref_phi = ref.head_at(x[pores, 0], x[pores, 1])
+    else:
+        gap = (x[pores, 2] < z0) | (x[pores, 2] > z1)
+        ref_phi = ref.head_at(x[pores, 0], x[pores, 1], x[pores, 2])
+    rms = lambda e: float(np.sqrt(np.mean(e**2))) if len(e) else float("nan")  # noqa: E731
+    row = {}
+    for tag, at in (("", None), ("_surface", geom.T)):
+        hu, hd = free_water_heads(frame, sc.reservoir, dx, rho, y_min=geom.T, at=at)
+        phi = (w["pressure"] / (rho * G) + x[:, 1] - hd) / (hu - hd)
+        err = phi[pores] - ref_phi
+        row.update({f"H{tag}": hu - hd, f"rms{tag}": rms(err), f"rms_gaps{tag}": rms(err[gap]),
+                    f"rms_behind{tag}": rms(err[~gap]),
+                    f"prism_head{tag}": piping.prism_base_head(frame, geom, dx, rho, hd) / (hu - hd)})
+    row["prism_head_ref"] = ref.prism_excess_head()
+    return row
 
 
 def main(argv=None):
@@ -60,6 +73,8 @@ def main(argv=None):
     ap.add_argument("--rigid", action="store_true", help="rigid skeleton: the seepage field alone")
     ap.add_argument("--pore-shifting", type=float, help="water.pore_shifting (default: the scene's)")
     ap.add_argument("--periodic-z", action="store_true", help="periodic along z (no walls at the slab's faces)")
+    ap.add_argument("--two-d", action="store_true", help="the 2-D section instead (piping.section_2d: sheet-pile-loose "
+                    "with the same pile), for a full-width slab's counterpart")
     ap.add_argument("--t-end", type=float, default=0.4)
     ap.add_argument("--frames", type=int, default=8)
     ap.add_argument("--device", default="cuda:0")
@@ -67,7 +82,12 @@ def main(argv=None):
     args = ap.parse_args(argv)
     wp.config.quiet = True
     try:
-        sc = piping.slab_3d(args.dx, args.depth, args.width, rigid=args.rigid)
+        if args.two_d:
+            if args.depth or args.width or args.periodic_z:
+                raise ConfigError("--two-d takes no --depth, --width or --periodic-z")
+            sc = piping.section_2d(args.dx, rigid=args.rigid)
+        else:
+            sc = piping.slab_3d(args.dx, args.depth, args.width, rigid=args.rigid)
         if args.pore_shifting is not None:
             sc.water.pore_shifting = args.pore_shifting
         if args.periodic_z:
@@ -82,7 +102,9 @@ def main(argv=None):
     t_ref = time.perf_counter() - t0
     sim = Simulation(sc, args.device)
     n = sim.model.particle_count
-    print(f"sheet-pile-3d dx {args.dx} depth {sc.domain.hi[2]} pile z {geom.z_range} rigid {args.rigid}: "
+    three = sc.scene.dim == 3
+    depth = sc.domain.hi[2] if three else None
+    print(f"{sc.scene.name} dx {args.dx} depth {depth} pile z {geom.z_range} rigid {args.rigid}: "
           f"{n:,} particles; reference grid {ref.dx} m ({ref.h.size:,} cells, {t_ref:.0f} s); "
           f"H_c (prism over the width) {piping.reference_critical_head(sc, ref):.4f} m", flush=True)
     rows = []
@@ -98,8 +120,9 @@ def main(argv=None):
         print(json.dumps({k2: (round(v, 5) if isinstance(v, float) else v) for k2, v in row.items()}), flush=True)
         if args.json:
             with open(args.json, "w") as fh:
-                json.dump({"dx": args.dx, "depth": sc.domain.hi[2], "width": geom.z_range, "rigid": args.rigid,
-                           "pore_shifting": sc.water.pore_shifting, "periodic_z": sc.domain.periodic[2],
+                json.dump({"dx": args.dx, "dim": sc.scene.dim, "depth": depth, "width": geom.z_range,
+                           "rigid": args.rigid, "pore_shifting": sc.water.pore_shifting,
+                           "periodic_z": bool(three and sc.domain.periodic[2]),
                            "particles": n, "device": args.device, "reference_dx": ref.dx, "rows": rows}, fh,
                           indent=1)
 

@@ -144,3 +144,34 @@ def test_moved_water_fills_the_lowest_columns():
     assert xs[2].tolist() == pytest.approx([0.18, 0.19, 0.0])  # below the level: left alone
     assert (v.numpy()[moved_k] == 0).all() and (p.numpy()[moved_k] == 0).all()
     assert (rho.numpy()[moved_k] == r.rho0).all()
+
+
+def test_free_water_heads_at_the_soil_surface():
+    """free_water_heads(at=T): a line through each reservoir's free-water heads, evaluated at T. Two
+    columns whose head drifts linearly with depth (h = h0 + s (y_top - y), as a lattice moment != 1 makes
+    it): the median reads the head at mid-depth, ``at`` the exact h(T); pore water (n < 0.99) is left out."""
+    from types import SimpleNamespace
+
+    from warpsph.io.frame import Frame
+    from warpsph.reservoir import free_water_heads
+
+    dx, T, g, rho = 0.01, 0.15, 9.81, 1000.0
+    xs, ys, heads, poro = [], [], [], []
+    for (x0, x1), top, h0, s in (((0.0, 0.19), 0.47, 0.469, 0.017), ((0.22, 0.4), 0.25, 0.250, 0.011)):
+        for x in np.arange(x0 + dx / 2, x1, dx):
+            for y in np.arange(dx / 2, top, dx):
+                xs.append(x)
+                ys.append(y)
+                heads.append(h0 + s * (top - y))
+                poro.append(1.0 if y > T else 0.47)
+    y = np.array(ys)
+    pos = np.stack([np.array(xs), y, np.zeros_like(y)], axis=1).astype(np.float32)
+    p = (np.array(heads) - y) * rho * g
+    fr = Frame(step=0, time=0.0, layers={"water": {"position": pos, "pressure": p, "porosity": np.array(poro),
+                                                  "velocity": np.zeros_like(pos), "id": np.arange(len(y))}})
+    cfg = SimpleNamespace(upstream=[0.0, 0.19], downstream=[0.22, 0.4])
+    hu, hd = free_water_heads(fr, cfg, dx, rho, g, y_min=T, at=T)
+    assert hu == pytest.approx(0.469 + 0.017 * (0.47 - T), abs=1e-6)
+    assert hd == pytest.approx(0.250 + 0.011 * (0.25 - T), abs=1e-6)
+    mu, md = free_water_heads(fr, cfg, dx, rho, g, y_min=T)  # the medians: the heads at mid-depth (less)
+    assert mu < hu - 1e-3 and md < hd - 3e-4

@@ -203,3 +203,23 @@ def test_junction_ghosts_are_not_doubled():
         if screen:
             behind_z = (x[:, 2] < 0) | (x[:, 2] > 0.04)
             assert (side[behind_z] == -1).all()
+
+
+def test_section_2d_is_the_full_width_slab_cut():
+    """piping.section_2d (the 2-D counterpart of a full-width slab) puts the pile on the dx lattice by the
+    rule slab_3d uses: at dx = 1 cm both make it 1 cm thick from x = 0.2 m (faces on lattice lines, which
+    check_lattice holds), with the reservoirs ending dx/2 from its faces; at dx = 5 mm both keep the scene's pile."""
+    for dx, x_p, t in ((0.01, 0.205, 0.01), (0.005, 0.2025, 0.005)):
+        two = piping.section_2d(dx, rigid=True)
+        three = piping.slab_3d(dx, depth=0.04, width=(0.0, 0.04), rigid=True)
+        g2, g3 = piping.PileGeometry.from_scene(two), piping.PileGeometry.from_scene(three)
+        for g in (g2, g3):
+            assert (g.x_p, g.thickness, g.D, g.T, g.W) == pytest.approx((x_p, t, 0.075, 0.15, 0.4))
+        piping.check_lattice(two)
+        piping.check_lattice(three)
+        assert two.reservoir.upstream == pytest.approx(three.reservoir.upstream)
+        assert two.reservoir.downstream == pytest.approx(three.reservoir.downstream)
+        if dx == 0.01:
+            assert two.reservoir.upstream[1] == pytest.approx(x_p - t / 2 - dx / 2)
+            assert two.reservoir.downstream[0] == pytest.approx(x_p + t / 2 + dx / 2)
+        assert two.soil.law == three.soil.law == "rigid" and two.scene.dim == 2

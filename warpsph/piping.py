@@ -69,10 +69,8 @@ class PileGeometry:
 def slab_3d(dx: float = 0.005, depth: float | None = None, width=None, rigid: bool = False):
     """The built-in sheet-pile-3d, optionally cut to a slab ``depth`` deep [m] with the
     embedded pile over ``width`` = (z0, z1) [m] (CPU sizes). Where the scene's 5 mm pile has
-    its faces off the dx lattice (e.g. dx = 1 cm), the pile is made a whole number of dx
-    thick (at least one) from its upstream face x = 0.2 m, so that check_lattice holds, and the
-    reservoirs' x-ranges end dx/2 from its faces. ``rigid``: soil law "rigid" (the seepage
-    field alone)."""
+    its faces off the dx lattice (e.g. dx = 1 cm), the pile is put on it (pile_on_lattice).
+    ``rigid``: soil law "rigid" (the seepage field alone)."""
     from .config import rechecked  # noqa: PLC0415
     from .scenes import builtin_scene  # noqa: PLC0415
 
@@ -82,22 +80,46 @@ def slab_3d(dx: float = 0.005, depth: float | None = None, width=None, rigid: bo
         sc.domain.hi[2] = depth
         for item in list(sc.block) + [w for w in sc.wall if w.kind == "box"]:
             item.hi[2] = depth
-    plates = [w for w in sc.wall if w.kind == "plate"]
     if width is not None:
-        plates[0].width = list(width)
-    face = plates[0].p0[0] - 0.5 * plates[0].thickness  # the upstream face, 0.2 m
-    off = lambda v: abs(v / dx - round(v / dx)) > 1e-4  # noqa: E731
-    if off(face) or off(face + plates[0].thickness):
-        t = max(1, round(plates[0].thickness / dx)) * dx
-        face = round(face / dx) * dx
-        for w in plates:
-            w.p0[0] = w.p1[0] = face + 0.5 * t
-            w.thickness = t
-        sc.reservoir.upstream = [sc.reservoir.upstream[0], face - 0.5 * dx]
-        sc.reservoir.downstream = [face + t + 0.5 * dx, sc.reservoir.downstream[1]]
+        [w for w in sc.wall if w.kind == "plate"][0].width = list(width)
+    pile_on_lattice(sc)
     if rigid:
         sc.soil.law = "rigid"
     return rechecked(sc)
+
+
+def section_2d(dx: float = 0.005, rigid: bool = False):
+    """The 2-D section of sheet-pile-3d (the built-in sheet-pile-loose) at ``dx``, its pile put on the
+    lattice as slab_3d's (pile_on_lattice): the 2-D counterpart of a full-width slab."""
+    from .config import rechecked  # noqa: PLC0415
+    from .scenes import builtin_scene  # noqa: PLC0415
+
+    sc = builtin_scene("sheet-pile-loose")
+    sc.solver.dx = dx
+    pile_on_lattice(sc)
+    if rigid:
+        sc.soil.law = "rigid"
+    return rechecked(sc)
+
+
+def pile_on_lattice(sc) -> None:
+    """Where the pile's faces are off the scene's dx lattice, make the pile a whole number of dx
+    thick (at least one) from its upstream face (0.2 m in the built-in tanks), so that check_lattice
+    holds, every plate at the pile's x with it, and end the reservoirs' x-ranges dx/2 from its faces.
+    In place; a scene whose pile is on the lattice is left as it is."""
+    dx = sc.solver.dx
+    plates = [w for w in sc.wall if w.kind == "plate"]
+    face = plates[0].p0[0] - 0.5 * plates[0].thickness
+    off = lambda v: abs(v / dx - round(v / dx)) > 1e-4  # noqa: E731
+    if not (off(face) or off(face + plates[0].thickness)):
+        return
+    t = max(1, round(plates[0].thickness / dx)) * dx
+    face = round(face / dx) * dx
+    for w in plates:
+        w.p0[0] = w.p1[0] = face + 0.5 * t
+        w.thickness = t
+    sc.reservoir.upstream = [sc.reservoir.upstream[0], face - 0.5 * dx]
+    sc.reservoir.downstream = [face + t + 0.5 * dx, sc.reservoir.downstream[1]]
 
 
 def check_lattice(scene) -> None:

@@ -84,11 +84,19 @@ class Reservoirs:
 
 
 def free_water_heads(frame, config, dx: float, rho_w: float = 1000.0, g: float = 9.81,
-                     y_min: float | None = None) -> tuple[float, float]:
+                     y_min: float | None = None, at: float | None = None) -> tuple[float, float]:
     """(upstream, downstream) hydraulic heads h = p/(rho_w g) + y [m]: medians over the free
     water (porosity >= 0.99) of each reservoir's x-range, more than 2 dx below its surface
     where the reservoir is deep enough; with ``y_min`` the downstream one only above it
-    (e.g. over the soil, when free water also lies under a screen)."""
+    (e.g. over the soil, when free water also lies under a screen).
+
+    ``at`` [m]: instead of the median, a least-squares line h(y) through the same water,
+    evaluated at y = at (e.g. the soil surface: the head the ground sees, the boundary value of
+    the Laplace problem). Still free water holds h constant only where the discrete pressure
+    gradient is exact; the symmetric sum's lattice moment is not 1 (docs/THEORY.md section 7:
+    1.0105 in 2-D, 0.9935 in 3-D at h = 1.3 dx), so h drifts with depth (dh/dy = -0.017 in a
+    3-D reservoir 0.32 m deep at dx 1 cm, +0.002 in 2-D), while the pore water's renormalised
+    gradient carries the surface value into the soil unchanged."""
     w = frame.layers["water"]
     x, y = w["position"][:, 0], w["position"][:, 1]
     free = w["porosity"] >= 0.99 if "porosity" in w else np.ones(len(x), bool)
@@ -100,5 +108,11 @@ def free_water_heads(frame, config, dx: float, rho_w: float = 1000.0, g: float =
             sel &= y > y_min
         if sel.any() and (sel & (y < y[sel].max() - 2.0 * dx)).any():
             sel &= y < y[sel].max() - 2.0 * dx  # below the surface band, where it is deep enough
-        out.append(float(np.median(head[sel])) if sel.any() else float("nan"))
+        if not sel.any():
+            out.append(float("nan"))
+        elif at is not None and np.ptp(y[sel]) > dx:
+            slope, icpt = np.polyfit(y[sel], head[sel], 1)
+            out.append(float(icpt + slope * at))
+        else:
+            out.append(float(np.median(head[sel])))
     return out[0], out[1]
