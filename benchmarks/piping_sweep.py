@@ -8,7 +8,8 @@ run cut short keeps what it reached). Many of these run side by side on one GPU
 ramp: the head difference ramps as `warpsph critical-head` does by default (from 0.9 to 1.4 x
 Terzaghi's reference at 0.020 m/s, warpsph.piping.ramp_plan; --h-start, --h-end, --rate or --ramp-time),
 stopping once the prism heave passes --stop (default 4 dx); hold: a constant head (--head, or
-the scene's own) for --t-end. Every frame records t, H, the prism heave, the largest soil
+the scene's own) for --t-end. Every frame records t, H (the reservoirs' median heads), H_surface
+(their heads at the soil surface, reservoir.free_water_heads(at=T)), the prism heave, the largest soil
 displacement, the prism-base effective stress and pore head, the reservoirs' moved mass, the
 wall time and the step count.
 """
@@ -93,7 +94,7 @@ def main(argv=None):
     rec = dict(mode=args.mode, scene=args.scene, former_forms=args.former_forms, gradient=args.gradient, pore_shifting=sim.model.layers['water'].material.pore_shifting, dx=dx, permeability=sc.soil.permeability, reference=ref,
                particles=n_part, device=args.device,
                gpu=wp.get_device(args.device).name, ramp_time=ramp_time,
-               t=[], H=[], heave=[], dmax=[], dmax_at=[], base_stress=[], base_head=[], moved=[], wall=[], steps=[])
+               t=[], H=[], H_surface=[], heave=[], dmax=[], dmax_at=[], base_stress=[], base_head=[], moved=[], wall=[], steps=[])
     for k in range(1, args.frames + 1):
         t = sc.solver.t_end * k / args.frames
         sim.advance_to(t)
@@ -102,6 +103,8 @@ def main(argv=None):
         heave = prism_heave(fr, geom, dx)
         rec["t"].append(t)
         rec["H"].append(hu - hd)
+        hus, hds = free_water_heads(fr, sc.reservoir, dx, sc.water.density, y_min=geom.T, at=geom.T)
+        rec["H_surface"].append(hus - hds)  # the heads at the soil surface (what the ground sees; THEORY section 7)
         rec["heave"].append(heave)
         u = np.linalg.norm(fr.layers["soil"]["displacement"], axis=1)
         rec["dmax"].append(float(u.max()))  # largest |u|, and where that particle is (x, y)
