@@ -68,24 +68,30 @@ def test_transfer_3d_against_a_reference_placement():
     np.testing.assert_array_equal(x.numpy()[k], np.float32([0.15, 0.19, 0.06]))  # below the level: stays
 
 
+@wp.kernel
+def _blocks(plates: Plates, a: wp.array(dtype=wp.vec3), b: wp.array(dtype=wp.vec3), out: wp.array(dtype=int)):
+    i = wp.tid()
+    out[i] = int(plate_blocks(plates, a[i], b[i]))
+
+
+def _blocked(plates, a, b) -> list:
+    """plate_blocks for each pair (a[i], b[i]), as 0/1."""
+    out = wp.zeros(len(a), dtype=int, device="cpu")
+    wp.launch(_blocks, dim=len(a), device="cpu", inputs=[plates, wp.array(a, dtype=wp.vec3, device="cpu"),
+                                                         wp.array(b, dtype=wp.vec3, device="cpu")], outputs=[out])
+    return out.numpy().tolist()
+
+
 def test_plate_width_blocks_only_across_the_pile():
     """The embedded plate spans z in [0.01, 0.03]; the plate above the ground the whole depth.
     A pair across the pile is cut inside the width and above the ground, not in the gaps at
     the ends nor below the tip; the builder leaves soil in the pile's column in the gaps only."""
     sc = thin_scene()
     model = builder_from_scene(sc).finalize("cpu")
-
-    @wp.kernel
-    def blocks(plates: Plates, a: wp.array(dtype=wp.vec3), b: wp.array(dtype=wp.vec3), out: wp.array(dtype=int)):
-        i = wp.tid()
-        out[i] = int(plate_blocks(plates, a[i], b[i]))
-
     cases = [((0.02, 0.10), 1), ((0.005, 0.10), 0), ((0.035, 0.10), 0), ((0.005, 0.30), 1), ((0.02, 0.05), 0)]
-    a = wp.array([[0.195, y, z] for (z, y), _ in cases], dtype=wp.vec3, device="cpu")
-    b = wp.array([[0.215, y, z] for (z, y), _ in cases], dtype=wp.vec3, device="cpu")
-    out = wp.zeros(len(cases), dtype=int, device="cpu")
-    wp.launch(blocks, dim=len(cases), device="cpu", inputs=[model.plates, a, b], outputs=[out])
-    assert out.numpy().tolist() == [c for _, c in cases]
+    a = [[0.195, y, z] for (z, y), _ in cases]
+    b = [[0.215, y, z] for (z, y), _ in cases]
+    assert _blocked(model.plates, a, b) == [c for _, c in cases]
     soil = model.layers["soil"].initial_position
     col = (np.abs(soil[:, 0] - 0.205) < 1e-4) & (soil[:, 1] > 0.075)  # the pile's column above its tip
     assert not ((soil[col, 2] > 0.01) & (soil[col, 2] < 0.03)).any()
@@ -223,3 +229,21 @@ def test_section_2d_is_the_full_width_slab_cut():
             assert two.reservoir.upstream[1] == pytest.approx(x_p - t / 2 - dx / 2)
             assert two.reservoir.downstream[0] == pytest.approx(x_p + t / 2 + dx / 2)
         assert two.soil.law == three.soil.law == "rigid" and two.scene.dim == 2
+
+
+def test_full_width_plate_blocks_pairs_across_a_periodic_boundary():
+    """A full-width pile in a slab periodic along z (L = 6 cm): a neighbour loop meets a pair across
+    the boundary with the query point shifted by one period, so the pair's segment crosses the pile's
+    plane just outside [0, L]. Such pairs are cut too (builder._through_periodic: the kernels' copy of the
+    plate spans three periods); pairs on one side of the pile are not. Before, (0.195, 0.1, 0.075) ->
+    (0.215, 0.1, 0.055) crossed at z = 0.065 and passed through the pile."""
+    sc = piping.slab_3d(0.01, depth=0.06, width=(0.0, 0.06), rigid=True)
+    sc.domain.periodic[2] = True
+    model = builder_from_scene(rechecked(sc)).finalize("cpu")
+    a = [[0.195, 0.10, 0.015 + 0.06], [0.195, 0.10, 0.045 - 0.06], [0.195, 0.30, 0.015 + 0.06],
+         [0.185, 0.10, 0.015 + 0.06], [0.195, 0.10, 0.03]]
+    b = [[0.215, 0.10, 0.055], [0.215, 0.10, 0.005], [0.215, 0.30, 0.055], [0.195, 0.10, 0.055],
+         [0.215, 0.10, 0.03]]
+    assert _blocked(model.plates, a, b) == [1, 1, 1, 0, 1]
+    plain = builder_from_scene(piping.slab_3d(0.01, depth=0.06, width=(0.0, 0.06), rigid=True)).finalize("cpu")
+    assert _blocked(plain.plates, a, b) == [0, 0, 0, 0, 1]  # z-walls, not periodic: the plate's own extent

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -344,8 +345,10 @@ class ModelBuilder:
         space.periodic = wp.vec3i(*[int(p) for p in self.periodic])
         space.image_count = 3 ** sum(self.periodic)
 
-        plates = _plates_struct(self._plates, self.dim, device)
-        guards = _plates_struct(self._guards, self.dim, device)
+        struct_plates = _through_periodic(self._plates, self.domain_lo, self.domain_hi, self.periodic)
+        struct_guards = _through_periodic(self._guards, self.domain_lo, self.domain_hi, self.periodic)
+        plates = _plates_struct(struct_plates, self.dim, device)
+        guards = _plates_struct(struct_guards, self.dim, device)
         n_open = sum(seen is None for seen in self._plate_seen)  # plates every layer sees come first
 
         # Grid: cells of the search radius covering the domain plus wall layers, no aliasing
@@ -367,11 +370,11 @@ class ModelBuilder:
             if not sel.all():
                 layer_walls[name] = make(sel)
             if n_open < len(self._plates) and not all(sees(seen) for seen in self._plate_seen):
-                layer_plates[name] = _plates_struct(self._plates, self.dim, device)
+                layer_plates[name] = _plates_struct(struct_plates, self.dim, device)
                 layer_plates[name].count = n_open + sum(sees(seen) for seen in self._plate_seen[n_open:])
             gsel = [sees(seen) for seen in self._guard_seen]
             if not all(gsel):
-                layer_guards[name] = _plates_struct([g for g, ok in zip(self._guards, gsel) if ok], self.dim, device)
+                layer_guards[name] = _plates_struct([g for g, ok in zip(struct_guards, gsel) if ok], self.dim, device)
         return Model(device=device, dim=self.dim, dx=self.dx, h_factor=self.h_factor, kernel=self.kernel,
                      gravity=self.gravity,
                      domain_lo=self.domain_lo, domain_hi=self.domain_hi, periodic=self.periodic, space=space,
@@ -465,6 +468,27 @@ def _near_wall_mask(wall_pos: np.ndarray, origin: np.ndarray, extent: np.ndarray
         mask = binary_dilation(mask, structure=struct).astype(np.uint8)
         # walls outside the mask's box are caught by walls_near's "outside: True"
     return origin, dims, mask.ravel()
+
+
+def _through_periodic(plates: list, lo, hi, periodic) -> list:
+    """Copies of the plates for the kernels' pair and crossing tests, each that spans a periodic
+    axis from face to face (its in-plane v along that axis, from lo to hi) stretched to three
+    periods. A neighbour loop shifts the query point by one period for a pair across the
+    boundary, so the pair's segment meets the plate's plane just outside [lo, hi]: with the
+    plate's own extent such pairs passed through it (a leak within 2h of the boundary; the
+    full-width sheet-pile slab periodic along z, benchmarks/RESULTS.md session 20). The ghosts
+    are made from the plates themselves (geometry.Plate.ghosts)."""
+    out = []
+    for pl in plates:
+        for k in range(3):
+            L = hi[k] - lo[k]
+            if (periodic[k] and abs(abs(pl.v[k]) - L) < 1e-9 * max(L, 1.0)
+                    and np.linalg.norm(np.delete(pl.v, k)) < 1e-12 and abs(min(pl.p0[k], pl.p0[k] + pl.v[k]) - lo[k]) < 1e-9):
+                shift = np.zeros(3)
+                shift[k] = L
+                pl = dataclasses.replace(pl, p0=pl.p0 - np.sign(pl.v[k]) * shift, v=3.0 * pl.v)
+        out.append(pl)
+    return out
 
 
 def _plates_struct(plates: list, dim: int, device) -> Plates:
