@@ -11,6 +11,8 @@ layer and field, the components a step leaves bit for bit unchanged although the
 (a creeping continuum has no exact zeros: its rates carry noise). For the position the remainder counts
 too: a position is frozen only where x and its remainder both stay. Also printed: the median ratio of
 the change a step made to the ulp of the value (changes under a few ulp are rounded coarsely).
+The single steps skip the run's between-batch work (the instability check, damping switched off by
+speed or time), and a reservoir transfer inside them counts its moved particles as changed.
 """
 
 from __future__ import annotations

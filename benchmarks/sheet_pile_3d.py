@@ -35,8 +35,8 @@ G = 9.81
 def compare(frame, sc, geom, ref):
     """RMS of phi - phi_ref (all, gaps, behind the pile), prism-base head against the reference;
     phi normalised by the reservoirs' median heads, and (``*_surface``) by their heads at the soil
-    surface (free_water_heads(at=T): the Laplace problem's boundary values, which the free water's
-    median misses in 3-D by the lattice moment's drift of h with depth, docs/THEORY.md section 7)."""
+    surface (free_water_heads(at=T): the Laplace problem's boundary values; in 3-D the free water's
+    head drifts with depth, so its median misses them by ~1 % of H at dx 1 cm, docs/THEORY.md section 7)."""
     dx = sc.solver.dx
     rho = sc.water.density
     w = frame.layers["water"]
@@ -83,7 +83,7 @@ def main(argv=None):
     wp.config.quiet = True
     try:
         if args.two_d:
-            if args.depth or args.width or args.periodic_z:
+            if args.depth is not None or args.width is not None or args.periodic_z:
                 raise ConfigError("--two-d takes no --depth, --width or --periodic-z")
             sc = piping.section_2d(args.dx, rigid=args.rigid)
         else:

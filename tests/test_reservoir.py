@@ -162,16 +162,21 @@ def test_free_water_heads_at_the_soil_surface():
             for y in np.arange(dx / 2, top, dx):
                 xs.append(x)
                 ys.append(y)
-                heads.append(h0 + s * (top - y))
+                heads.append(h0 + s * (top - y) + (0.0 if y > T else 0.1))  # pore water: another head
                 poro.append(1.0 if y > T else 0.47)
     y = np.array(ys)
     pos = np.stack([np.array(xs), y, np.zeros_like(y)], axis=1).astype(np.float32)
     p = (np.array(heads) - y) * rho * g
     fr = Frame(step=0, time=0.0, layers={"water": {"position": pos, "pressure": p, "porosity": np.array(poro),
                                                   "velocity": np.zeros_like(pos), "id": np.arange(len(y))}})
+    free = np.array(poro) >= 0.99
     cfg = SimpleNamespace(upstream=[0.0, 0.19], downstream=[0.22, 0.4])
     hu, hd = free_water_heads(fr, cfg, dx, rho, g, y_min=T, at=T)
     assert hu == pytest.approx(0.469 + 0.017 * (0.47 - T), abs=1e-6)
     assert hd == pytest.approx(0.250 + 0.011 * (0.25 - T), abs=1e-6)
     mu, md = free_water_heads(fr, cfg, dx, rho, g, y_min=T)  # the medians: the heads at mid-depth (less)
     assert mu < hu - 1e-3 and md < hd - 3e-4
+    one = free & (pos[:, 1] < T + dx)  # a single row of free water over the soil: no line, the median
+    fr1 = Frame(step=0, time=0.0, layers={"water": {k: v[one | ~free] for k, v in fr.layers["water"].items()}})
+    hu1, hd1 = free_water_heads(fr1, cfg, dx, rho, g, y_min=T, at=T)
+    assert hu1 == pytest.approx(np.median(np.array(heads)[one & (pos[:, 0] < 0.19)]), abs=1e-6)

@@ -477,13 +477,15 @@ def _through_periodic(plates: list, lo, hi, periodic) -> list:
     boundary, so the pair's segment meets the plate's plane just outside [lo, hi]: with the
     plate's own extent such pairs passed through it (a leak within 2h of the boundary; the
     full-width sheet-pile slab periodic along z, benchmarks/RESULTS.md session 20). The ghosts
-    are made from the plates themselves (geometry.Plate.ghosts)."""
+    are made from the plates themselves (geometry.Plate.ghosts). Only v is checked: a plate whose u
+    spans a periodic axis, or which reaches one periodic face only, is not stretched (no scene has one)."""
     out = []
     for pl in plates:
         for k in range(3):
             L = hi[k] - lo[k]
             if (periodic[k] and abs(abs(pl.v[k]) - L) < 1e-9 * max(L, 1.0)
-                    and np.linalg.norm(np.delete(pl.v, k)) < 1e-12 and abs(min(pl.p0[k], pl.p0[k] + pl.v[k]) - lo[k]) < 1e-9):
+                    and np.linalg.norm(np.delete(pl.v, k)) < 1e-12 * max(L, 1.0)
+                    and abs(min(pl.p0[k], pl.p0[k] + pl.v[k]) - lo[k]) < 1e-9 * max(L, 1.0)):
                 shift = np.zeros(3)
                 shift[k] = L
                 pl = dataclasses.replace(pl, p0=pl.p0 - np.sign(pl.v[k]) * shift, v=3.0 * pl.v)

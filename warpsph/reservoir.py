@@ -92,11 +92,14 @@ def free_water_heads(frame, config, dx: float, rho_w: float = 1000.0, g: float =
 
     ``at`` [m]: instead of the median, a least-squares line h(y) through the same water,
     evaluated at y = at (e.g. the soil surface: the head the ground sees, the boundary value of
-    the Laplace problem). Still free water holds h constant only where the discrete pressure
-    gradient is exact; the symmetric sum's lattice moment is not 1 (docs/THEORY.md section 7:
-    1.0105 in 2-D, 0.9935 in 3-D at h = 1.3 dx), so h drifts with depth (dh/dy = -0.017 in a
-    3-D reservoir 0.32 m deep at dx 1 cm, +0.002 in 2-D), while the pore water's renormalised
-    gradient carries the surface value into the soil unchanged."""
+    the Laplace problem); where that water spans no more than 1.5 dx in y, the median. Still
+    free water holds h constant only where the discrete pressure gradient is exact. The
+    symmetric sum's lattice moment is not 1 (docs/THEORY.md section 7: 1.0105 in 2-D, 0.9935 in
+    3-D at h = 1.3 dx on a perfect lattice), which gives the sign of the drift of h with depth,
+    not its size. Measured (benchmarks/RESULTS.md session 20, sheet-pile slabs at dx 1 cm, t =
+    0.3 s): dh/dy = -0.018 upstream and -0.009 downstream in 3-D, +0.002 and +0.007 in 2-D.
+    The pore water's renormalised gradient carries the surface value into the soil unchanged.
+    """
     w = frame.layers["water"]
     x, y = w["position"][:, 0], w["position"][:, 1]
     free = w["porosity"] >= 0.99 if "porosity" in w else np.ones(len(x), bool)
@@ -110,7 +113,7 @@ def free_water_heads(frame, config, dx: float, rho_w: float = 1000.0, g: float =
             sel &= y < y[sel].max() - 2.0 * dx  # below the surface band, where it is deep enough
         if not sel.any():
             out.append(float("nan"))
-        elif at is not None and np.ptp(y[sel]) > dx:
+        elif at is not None and np.ptp(y[sel]) > 1.5 * dx:
             slope, icpt = np.polyfit(y[sel], head[sel], 1)
             out.append(float(icpt + slope * at))
         else:
