@@ -24,7 +24,7 @@ import numpy as np
 import warp as wp
 
 import warpsph
-from warpsph.config import rechecked
+from warpsph.config import ConfigError, rechecked
 from warpsph.piping import with_head
 from warpsph.simulation import Simulation
 
@@ -106,14 +106,21 @@ def main(argv=None):
     ap.add_argument("--steps", type=int, default=20)
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
+    if args.steps < 1:
+        ap.error(f"--steps {args.steps}: must be >= 1")
+    if min(args.t) < 0.0:
+        ap.error(f"--t {min(args.t)}: times must be >= 0 [s]")
     wp.config.quiet = True
-    sc = warpsph.builtin_scene(args.scene)
-    if args.dx:
-        sc.solver.dx = args.dx
-    if args.head is not None:
-        sc = with_head(sc, args.head)
-    sc.solver.t_end = max(sc.solver.t_end, max(args.t) + 1.0)
-    sc = rechecked(sc)
+    try:  # the scene and its overrides checked by name and range
+        sc = warpsph.builtin_scene(args.scene)
+        if args.dx is not None:
+            sc.solver.dx = args.dx
+        if args.head is not None:
+            sc = with_head(sc, args.head)
+        sc.solver.t_end = max(sc.solver.t_end, max(args.t) + 1.0)
+        sc = rechecked(sc)
+    except ConfigError as e:
+        ap.error(str(e))
     rows = []
     for r in measure(sc, args.device, args.t, args.steps):
         rows.append(dict(scene=args.scene, dx=sc.solver.dx, **r))

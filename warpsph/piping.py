@@ -103,18 +103,20 @@ def section_2d(dx: float = 0.005, rigid: bool = False):
 
 
 def pile_on_lattice(sc) -> None:
-    """Where the pile's faces are off the scene's dx lattice, make the pile a whole number of dx
-    thick (at least one) from its upstream face (0.2 m in the built-in tanks), so that check_lattice
+    """Where the pile's faces are off the scene's dx lattice (whole dx from the soil's left edge), make
+    the pile a whole number of dx thick (at least one) from its upstream face (0.2 m in the built-in
+    tanks), so that check_lattice
     holds, every plate at the pile's x with it, and end the reservoirs' x-ranges dx/2 from its faces.
     In place; a scene whose pile is on the lattice is left as it is."""
     dx = sc.solver.dx
     plates = [w for w in sc.wall if w.kind == "plate"]
-    face = plates[0].p0[0] - 0.5 * plates[0].thickness
+    x0 = min(b.lo[0] for b in sc.block if b.layer == "soil")  # the lattice's origin, as check_lattice's
+    face = plates[0].p0[0] - 0.5 * plates[0].thickness - x0
     off = lambda v: abs(v / dx - round(v / dx)) > 1e-4  # noqa: E731
     if not (off(face) or off(face + plates[0].thickness)):
         return
     t = max(1, round(plates[0].thickness / dx)) * dx
-    face = round(face / dx) * dx
+    face = x0 + round(face / dx) * dx
     for w in plates:
         w.p0[0] = w.p1[0] = face + 0.5 * t
         w.thickness = t
