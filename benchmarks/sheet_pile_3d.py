@@ -10,9 +10,13 @@ phi = (h - h_d)/(h_u - h_d), h = p/(rho_w g) + y, normalised by the reservoirs' 
 geometry (RMS over the pore water more than dx below the surface and more than dx from the pile),
 in the gaps round the pile's ends and behind it separately; and the mean head on the prism's
 base over the pile's width (piping.prism_base_head) with the reference's (what sets Terzaghi's
-H_c). Each also normalised by the reservoirs' heads at the soil surface (``*_surface``), the
-Laplace problem's boundary values. With a deformable skeleton the prism heave is printed as well. The 2-D counterpart is
-VALIDATION.md case 11 (tests/test_coupling.py::test_sheet_pile_seepage_head_field).
+H_c), and ``prism_err``: the weighted mean of phi - phi_ref on the particles of the prism's
+base (piping.prism_base_weights), the SPH error there, free of where the particles sample the
+base (at dx 1 cm the strip's four columns start dx/2 from the pile, where the head is
+steepest: the reference read at them is about 2 % below its mean over the base). Each also
+normalised by the reservoirs' heads at the soil surface (``*_surface``), the Laplace problem's
+boundary values. With a deformable skeleton the prism heave is printed as well. The 2-D
+counterpart is VALIDATION.md case 11 (tests/test_coupling.py::test_sheet_pile_seepage_head_field).
 """
 
 from __future__ import annotations
@@ -58,9 +62,13 @@ def compare(frame, sc, geom, ref):
         hu, hd = free_water_heads(frame, sc.reservoir, dx, rho, y_min=geom.T, at=at)
         phi = (w["pressure"] / (rho * G) + x[:, 1] - hd) / (hu - hd)
         err = phi[pores] - ref_phi
+        wb = piping.prism_base_weights(x, geom, dx)
+        on = wb > 0
+        ref_b = ref.head_at(*(x[on, k] for k in range(sc.scene.dim)))
         row.update({f"H{tag}": hu - hd, f"rms{tag}": rms(err), f"rms_gaps{tag}": rms(err[gap]),
                     f"rms_behind{tag}": rms(err[~gap]),
-                    f"prism_head{tag}": piping.prism_base_head(frame, geom, dx, rho, hd) / (hu - hd)})
+                    f"prism_head{tag}": piping.prism_base_head(frame, geom, dx, rho, hd) / (hu - hd),
+                    f"prism_err{tag}": float(np.sum(wb[on] * (phi[on] - ref_b)) / wb[on].sum())})
     row["prism_head_ref"] = ref.prism_excess_head()
     return row
 

@@ -142,6 +142,30 @@ def test_prism_base_measures_at_rest():
     assert abs(prism_base_head(fr, g, sc.solver.dx, 1000.0, sc.reservoir.level)) < 1e-3
 
 
+@pytest.mark.parametrize("offset", [0.0, 0.3, 0.5, 0.8])
+def test_prism_base_head_interpolates_at_the_base_whatever_the_rows_offset(offset):
+    """Pore water on rows dx apart, shifted by offset dx off the base (dx = 1 cm: the base
+    y = 0.075 m lies on a row at offset 0), under a head linear in y (exit gradient 0.9) and
+    in x: prism_base_head returns the head on the base line itself (to float32 round-off).
+    A flat band |y - y_b| < dx read the mean of the rows inside it: 0 to 4.5 mm off (0.5 dx
+    of 0.9) as the rows move, and at offset 0 the rows at +-dx fell in or out by rounding."""
+    from warpsph.io.frame import Frame
+    from warpsph.piping import prism_base_head
+
+    dx, rho, g = 0.01, 1000.0, 9.81
+    geom = PileGeometry(W=0.4, T=0.15, x_p=0.205, D=0.075, thickness=0.01)
+    xs = np.arange(0.0, 0.4, dx) + 0.5 * dx
+    ys = np.arange(-1, 16) * dx + 0.005 + offset * dx
+    x, y = (a.ravel() for a in np.meshgrid(xs, ys))
+    head = 0.30 - 0.9 * (y - 0.075) + 0.2 * (x - 0.23)  # [m]
+    pos = np.stack([x, y, np.zeros_like(x)], axis=1).astype(np.float32)
+    fr = Frame(step=0, time=0.0, layers={"water": {"position": pos,
+                                                   "pressure": (rho * g * (head - y)).astype(np.float32)}})
+    cols = xs[(xs >= 0.21) & (xs <= 0.2475)]
+    want = 0.30 + 0.2 * (cols.mean() - 0.23)  # on y = 0.075, over the strip's columns
+    assert prism_base_head(fr, geom, dx, rho, 0.0) == pytest.approx(want, abs=2e-6)
+
+
 def test_fitted_head_reads_the_ramp_through_the_scatter():
     """critical_head reads H off a least-squares line through the measured heads: on a ramp
     H = 0.14 + 0.04 t sampled at 40 frames with the reservoirs' measured scatter (s.d.

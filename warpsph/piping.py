@@ -208,24 +208,36 @@ def _strip(pos: np.ndarray, geom: PileGeometry) -> np.ndarray:
     return m
 
 
+def prism_base_weights(pos: np.ndarray, geom: PileGeometry, dx: float) -> np.ndarray:
+    """Weights of points ``pos`` (N, 3) on the prism's base: in the strip (_strip),
+    max(0, 1 - |y - y_b|/dx) about y_b = T - D, else 0. On rows dx apart
+    they interpolate linearly between the two rows about y_b, whatever the rows' offset, and
+    a particle enters or leaves with weight 0. (A flat band |y - y_b| < dx held rows at
+    exactly +-dx where the base lies on a row, e.g. dx = 1 cm, by rounding; and as the pore
+    water seeps up by a fraction of dx, its mean height moved off y_b and rows jumped in and
+    out: jumps of 5 % in the 2-D prism head, benchmarks/NOTES.md session 21.)"""
+    return _strip(pos, geom) * np.clip(1.0 - np.abs(pos[:, 1] - (geom.T - geom.D)) / dx, 0.0, None)
+
+
 def prism_base_stress(frame, geom: PileGeometry, dx: float) -> float:
     """Mean vertical effective stress (compression positive) [Pa] of the soil particles
-    that start within dx of the prism's base (y = T - D): Terzaghi's prism fails when
-    the uplift on its base equals its buoyant weight, i.e. when this falls to zero
+    that start within dx of the prism's base (y = T - D; weighted by prism_base_weights): Terzaghi's
+    prism fails when the uplift on its base equals its buoyant weight, i.e. when this falls to zero
     (gamma' D at rest, gamma' D (1 - H/H_c) by the prism method without side friction)."""
     s = frame.layers["soil"]
     x0 = s["position"] - s["displacement"]
-    m = _strip(x0, geom) & (np.abs(x0[:, 1] - (geom.T - geom.D)) < dx)
-    return float(-np.mean(s["stress"].reshape(-1, 3, 3)[m, 1, 1])) if m.any() else math.nan
+    w = prism_base_weights(x0, geom, dx)
+    return float(-np.sum(w * s["stress"].reshape(-1, 3, 3)[:, 1, 1]) / w.sum()) if w.any() else math.nan
 
 
 def prism_base_head(frame, geom: PileGeometry, dx: float, rho_w: float, h_d: float, g: float = 9.81) -> float:
-    """Mean excess head h_a = p/(rho_w g) + y - h_d [m] of the pore water within dx of the
-    prism's base (the SPH counterpart of SeepageField.prism_excess_head times H)."""
+    """Mean excess head h_a = p/(rho_w g) + y - h_d [m] on the prism's base: the pore water
+    within dx of it, weighted by prism_base_weights (the SPH counterpart of
+    SeepageField.prism_excess_head times H)."""
     w = frame.layers["water"]
     y = w["position"][:, 1]
-    m = _strip(w["position"], geom) & (np.abs(y - (geom.T - geom.D)) < dx)
-    return float(np.mean(w["pressure"][m] / (rho_w * g) + y[m]) - h_d) if m.any() else math.nan
+    wt = prism_base_weights(w["position"], geom, dx)
+    return float(np.sum(wt * (w["pressure"] / (rho_w * g) + y)) / wt.sum() - h_d) if wt.any() else math.nan
 
 
 def prism_heave(frame, geom: PileGeometry, dx: float) -> float:
