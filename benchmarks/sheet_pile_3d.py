@@ -1,7 +1,8 @@
 """The 3-D sheet pile of finite width: the SPH head field against the 3-D Laplace reference.
 
     python benchmarks/sheet_pile_3d.py [--dx 0.005] [--depth 0.2] [--width 0.05 0.15] [--rigid]
-        [--pore-shifting A] [--periodic-z] [--t-end 0.4] [--frames 8] [--device cuda:0] [--json out.json]
+        [--pore-shifting A] [--periodic-z] [--two-d] [--water FIELD=VALUE ...] [--t-end 0.4] [--frames 8]
+        [--device cuda:0] [--json out.json]
 
 The built-in sheet-pile-3d (or a slab of it, ``--depth``/``--width``: piping.slab_3d; at dx 1 cm
 the pile is 1 cm thick) runs to ``--t-end``; at each frame the pore water's head
@@ -37,7 +38,9 @@ G = 9.81
 
 
 def compare(frame, sc, geom, ref):
-    """RMS of phi - phi_ref (all, gaps, behind the pile), prism-base head against the reference;
+    """RMS of phi - phi_ref (all, gaps, behind the pile), its mean (all; and deep downstream: more than
+    D/1.5 past the pile's face and below the tip's height, where the slow drift of RESULTS session 21 shows most),
+    prism-base head against the reference;
     phi normalised by the reservoirs' median heads, and (``*_surface``) by their heads at the soil
     surface (free_water_heads(at=T): the Laplace problem's boundary values; in 3-D the free water's
     head drifts with depth, so its median misses them by ~1 % of H at dx 1 cm, docs/THEORY.md section 7)."""
@@ -65,7 +68,9 @@ def compare(frame, sc, geom, ref):
         wb = piping.prism_base_weights(x, geom, dx)
         on = wb > 0
         ref_b = ref.head_at(*(x[on, k] for k in range(sc.scene.dim)))
+        deep = (x[pores, 0] > geom.x_p + 0.5 * geom.thickness + geom.D / 1.5) & (x[pores, 1] < geom.T - geom.D / 1.5)
         row.update({f"H{tag}": hu - hd, f"rms{tag}": rms(err), f"rms_gaps{tag}": rms(err[gap]),
+                    f"mean{tag}": float(np.mean(err)), f"mean_deep_downstream{tag}": float(np.mean(err[deep])),
                     f"rms_behind{tag}": rms(err[~gap]),
                     f"prism_head{tag}": piping.prism_base_head(frame, geom, dx, rho, hd) / (hu - hd),
                     f"prism_err{tag}": float(np.sum(wb[on] * (phi[on] - ref_b)) / wb[on].sum())})
@@ -83,6 +88,8 @@ def main(argv=None):
     ap.add_argument("--periodic-z", action="store_true", help="periodic along z (no walls at the slab's faces)")
     ap.add_argument("--two-d", action="store_true", help="the 2-D section instead (piping.section_2d: sheet-pile-loose "
                     "with the same pile), for a full-width slab's counterpart")
+    ap.add_argument("--water", nargs="+", default=[], metavar="FIELD=VALUE",
+                    help="water material overrides, e.g. density_diffusion=0 diffusion_correction=hydrostatic")
     ap.add_argument("--t-end", type=float, default=0.4)
     ap.add_argument("--frames", type=int, default=8)
     ap.add_argument("--device", default="cuda:0")
@@ -98,6 +105,14 @@ def main(argv=None):
             sc = piping.slab_3d(args.dx, args.depth, args.width, rigid=args.rigid)
         if args.pore_shifting is not None:
             sc.water.pore_shifting = args.pore_shifting
+        for item in args.water:
+            key, _, value = item.partition("=")
+            if not hasattr(sc.water, key) or not value:
+                raise ConfigError(f"--water {item!r}: expected FIELD=VALUE with FIELD a water field")
+            try:
+                setattr(sc.water, key, float(value))
+            except ValueError:
+                setattr(sc.water, key, value)
         if args.periodic_z:
             sc.domain.periodic[2] = True
         sc = rechecked(sc)
@@ -129,7 +144,7 @@ def main(argv=None):
         if args.json:
             with open(args.json, "w") as fh:
                 json.dump({"dx": args.dx, "dim": sc.scene.dim, "depth": depth, "width": geom.z_range,
-                           "rigid": args.rigid, "pore_shifting": sc.water.pore_shifting,
+                           "rigid": args.rigid, "pore_shifting": sc.water.pore_shifting, "water": args.water,
                            "periodic_z": bool(three and sc.domain.periodic[2]),
                            "particles": n, "device": args.device, "reference_dx": ref.dx, "rows": rows}, fh,
                           indent=1)
