@@ -166,6 +166,24 @@ def test_prism_base_head_interpolates_at_the_base_whatever_the_rows_offset(offse
     assert prism_base_head(fr, geom, dx, rho, 0.0) == pytest.approx(want, abs=2e-6)
 
 
+def test_critical_head_command_warns_that_an_air_scene_onset_is_no_failure_head(capsys, monkeypatch):
+    """On a scene with air in the soil the ramp's onset counts the pocket's own lift (0.35 mm at
+    0.02 m in sheet-pile-air, RESULTS session 21): critical-head prints the caveat there, and only
+    there (the ramp itself replaced by a stand-in result; its physics is tested elsewhere)."""
+    from warpsph import piping
+
+    def fake(scene, **kwargs):
+        return piping.CriticalHeadResult(times=[0.1], heads=[0.1], heaves=[0.0], threshold=5e-4,
+                                         critical_head=float("nan"), onset_time=float("nan"), reference=0.2)
+
+    monkeypatch.setattr(piping, "critical_head", fake)
+    for scene, warned in (("sheet-pile-air", True), ("sheet-pile-loose", False)):
+        assert cli.main(["critical-head", scene, "--quiet", "--h-start", "0.1", "--h-end", "0.12"]) == 0
+        out = capsys.readouterr().out
+        assert ("has air in the soil" in out) == warned, out
+        assert "no onset" in out
+
+
 def test_fitted_head_reads_the_ramp_through_the_scatter():
     """critical_head reads H off a least-squares line through the measured heads: on a ramp
     H = 0.14 + 0.04 t sampled at 40 frames with the reservoirs' measured scatter (s.d.

@@ -112,7 +112,7 @@ def _cmd_critical_head(args) -> int:
         scene.solver.dx = args.dx
     if args.threshold is not None and not args.threshold > 0:
         raise ConfigError(f"--threshold = {args.threshold}: must be > 0 [m]")
-    from .piping import critical_head, ramp_plan, ramp_scene, reference_or_nan
+    from .piping import air_caveat, critical_head, ramp_plan, ramp_scene, reference_or_nan
 
     ref = reference_or_nan(scene)
     if math.isnan(ref) and (args.h_start is None or args.h_end is None):
@@ -139,6 +139,8 @@ def _cmd_critical_head(args) -> int:
 
     result = critical_head(scene, device=args.device, threshold=args.threshold, progress=show, graph=_graph(args))
     print(result.text())
+    if air_caveat(scene):
+        print(air_caveat(scene))
     return 0
 
 

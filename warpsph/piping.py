@@ -193,6 +193,19 @@ def reference_or_nan(scene, field=None) -> float:
         return math.nan
 
 
+AIR_CAVEAT = (
+    "note: this scene has air in the soil. The reference is the saturated sand's (Terzaghi's prism), and the onset "
+    "threshold counts the air's own lift of the prism as heave (sheet-pile-air: ~0.35 mm at any head, 0.02 m "
+    "included), so the onset above is no failure head. Hold the head instead (benchmarks/piping_sweep.py hold) and "
+    "read the heave rate: with air the sand creeps at a rate that grows with the head, with no sharp threshold "
+    "(benchmarks/RESULTS.md, session 21).")
+
+
+def air_caveat(scene) -> str | None:
+    """AIR_CAVEAT where ``scene`` has an air layer (the ramp's onset is then not a failure head), else None."""
+    return AIR_CAVEAT if getattr(scene, "air", None) is not None else None
+
+
 def prism_mask(initial_position: np.ndarray, geom: PileGeometry, dx: float) -> np.ndarray:
     """Soil particles that start in the top 2 dx of Terzaghi's prism (see module doc)."""
     return _strip(initial_position, geom) & (initial_position[:, 1] > geom.T - 2.0 * dx)
