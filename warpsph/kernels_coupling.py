@@ -129,10 +129,6 @@ def soil_wall_porosity(
     wall_n[w] = nw
 
 
-SUPPORT_FULL = wp.constant(0.99)  # water_porosity: S at and above which n is support-normalised
-SUPPORT_RAW = wp.constant(0.97)  # ... and below which it is the raw sum
-
-
 @wp.kernel
 def water_porosity(
     space: Space,
@@ -155,14 +151,7 @@ def water_porosity(
         S_a = sum_s V_s W_as + sum_w V_w W_aw   (walls with n_w < 1; V_s = m_s/rho_s)
 
     (walls.porosity = n_w from soil_wall_porosity), n floored at n_min; n = 1, S = 0
-    away from soil. Where the support is full (S_a >= SUPPORT_FULL = 0.99) the solid
-    fraction is normalised by it, n_a = 1 - phi_a/S_a (Shepard 1968), blended linearly
-    into the raw sum as S_a falls to SUPPORT_RAW = 0.97 (the soil surface keeps its profile).
-    On a lattice the raw sum ripples with the water particle's offset from the soil's
-    particles: S = 0.99963-1.00107 in 2-D and 0.9973-1.0008 in 3-D at h = 1.3 dx (cubic
-    spline), so pore water seeping past a rigid skeleton saw n change by up to 3e-4 of
-    itself as it moved a fraction of dx, and its intrinsic density rho/n with it: a
-    pressure drift of several mm of head a second (benchmarks/RESULTS.md session 21). S_a is the weight of the drag sums of water_drag and soil_coupling,
+    away from soil. S_a is the weight of the drag sums of water_drag and soil_coupling,
     which the implicit coefficient drag_chi needs. The porosity's gradient is taken where
     it is used, over the water particles (water_momentum).
     """
@@ -199,10 +188,6 @@ def water_porosity(
                 wk = walls.volume * kernel_w(space, wp.sqrt(r2), hab)
                 phi += sol * wk
                 wsum += wk
-    # inside the soil (full support), the solid fraction normalised by the support (Shepard): ripple-free
-    g = wp.clamp((wsum - SUPPORT_RAW) / (SUPPORT_FULL - SUPPORT_RAW), 0.0, 1.0)
-    if g > 0.0:
-        phi = phi + g * (phi / wsum - phi)
     n_out[i] = wp.max(1.0 - phi, cp.n_min)
     weight_out[i] = wsum
 
