@@ -60,15 +60,15 @@ def compare(frame, sc, geom, ref):
         gap = (x[pores, 2] < z0) | (x[pores, 2] > z1)
         ref_phi = ref.head_at(x[pores, 0], x[pores, 1], x[pores, 2])
     rms = lambda e: float(np.sqrt(np.mean(e**2))) if len(e) else float("nan")  # noqa: E731
+    wb = piping.prism_base_weights(x, geom, dx)  # the prism base's particles and the reference there
+    on = wb > 0
+    ref_b = ref.head_at(*(x[on, k] for k in range(sc.scene.dim)))
+    deep = (x[pores, 0] > geom.x_p + 0.5 * geom.thickness + geom.D / 1.5) & (x[pores, 1] < geom.T - geom.D / 1.5)
     row = {}
     for tag, at in (("", None), ("_surface", geom.T)):
         hu, hd = free_water_heads(frame, sc.reservoir, dx, rho, y_min=geom.T, at=at)
         phi = (w["pressure"] / (rho * G) + x[:, 1] - hd) / (hu - hd)
         err = phi[pores] - ref_phi
-        wb = piping.prism_base_weights(x, geom, dx)
-        on = wb > 0
-        ref_b = ref.head_at(*(x[on, k] for k in range(sc.scene.dim)))
-        deep = (x[pores, 0] > geom.x_p + 0.5 * geom.thickness + geom.D / 1.5) & (x[pores, 1] < geom.T - geom.D / 1.5)
         row.update({f"H{tag}": hu - hd, f"rms{tag}": rms(err), f"rms_gaps{tag}": rms(err[gap]),
                     f"mean{tag}": float(np.mean(err)), f"mean_deep_downstream{tag}": float(np.mean(err[deep])),
                     f"rms_behind{tag}": rms(err[~gap]),
