@@ -150,24 +150,60 @@ def test_resume_equals_uninterrupted_for_every_layer_set(tmp_path, name, dx, t_e
     assert final.step > 0
 
 
-def test_resume_mid_frame_drops_later_frames(tmp_path, monkeypatch):
-    """submerged-soil with 8-step batches (6 per frame) and a checkpoint after every batch; its
-    damping ends once the soil's largest speed, having risen above 1.70e-4 m/s, falls below it. The
-    run goes on to its end; then the last checkpoint before the switch, inside frame 3 with the
-    switch armed, is put back and resumed: the frames written after it are dropped and written
-    again (5 frames, not 7), and all equal the uninterrupted run's (a lost 'armed' would leave
-    the damping on)."""
-    monkeypatch.setattr(simulation, "BATCH_MAX", 8)
+def _speed_switch_inside_frame_3(speeds, frame=0.0025):
+    """The threshold v_stop of the soil's damping switch that, on the batch-end speeds
+    [(t, v_max)] of a run, arms (v >= v_stop) and then ends (v < v_stop) at a batch end inside
+    frame 3 (2 frame < t < 3 frame, the last armed batch end inside it too), with the largest
+    relative margin to every speed it is compared with; None if no threshold does."""
+    best, best_margin = None, 0.0
+    vs = sorted({v for _, v in speeds})
+    for lo, hi in zip(vs, vs[1:]):
+        c = 0.5 * (lo + hi)
+        armed = next((i for i, (_, v) in enumerate(speeds) if v >= c), None)
+        if armed is None:
+            continue
+        end = next((j for j in range(armed + 1, len(speeds)) if speeds[j][1] < c), None)
+        if end is None or not (2 * frame + 1e-7 < speeds[end - 1][0] and speeds[end][0] < 3 * frame - 1e-7):
+            continue
+        margin = min(abs(v - c) for _, v in speeds[:end + 1]) / c
+        if margin > best_margin:
+            best, best_margin = c, margin
+    return best
 
-    def scene():
-        sc = _scene("submerged-soil", 0.01, 4, damping_time=0.0, damping_until_speed=1.70e-4)
-        # the plain WCSPH forms, whose soil speed rises above 1.70e-4 m/s (by 3.4 ms; 1.68e-4 at its first batch end) and falls below it inside
-        # frame 3 (with the seepage forms it stays at ~2.3e-4 m/s to 0.01 s); this tests the restart
+
+def test_resume_mid_frame_drops_later_frames(tmp_path, monkeypatch):
+    """submerged-soil with 12-step batches (~4 per frame) and a checkpoint after every batch; its
+    damping ends once the soil's largest speed, having risen above v_stop, falls below it. v_stop
+    is chosen from a probe run's batch-end speeds so that the switch ends the damping inside frame
+    3 (_speed_switch_inside_frame_3: the speed spikes to 1.5e-4 m/s in the first batch, rises to
+    ~2e-4 m/s by 3.9 ms and falls below 1.6e-4 by 6.4 ms; v_stop ~1.64e-4 with a margin of 4 % to
+    every batch end's speed, where a fixed value set by hand broke with each change of the physics). The run goes on to its
+    end; then the last checkpoint before the switch, inside frame 3 with the switch armed, is put
+    back and resumed: the frames written after it are dropped and written again (5 frames, not 7),
+    and all equal the uninterrupted run's (a lost 'armed' would leave the damping on)."""
+    monkeypatch.setattr(simulation, "BATCH_MAX", 12)
+
+    def scene_at(v_stop):
+        sc = _scene("submerged-soil", 0.01, 4, damping_time=0.0, damping_until_speed=v_stop)
+        # the plain WCSPH forms, whose soil speed rises and falls inside the run (with the seepage
+        # forms it stays at ~2.3e-4 m/s to 0.01 s); this tests the restart
         sc.water.diffusion_correction, sc.water.pore_pressure_gradient = "hydrostatic", "symmetric"
         return sc
 
+    probe = Simulation(scene_at(1e9), "cpu")  # never armed: records the speeds
+    speeds = []
+    probe_switch = probe._damping_by_speed
+
+    def record():
+        speeds.append((probe.state.time_host(), float(probe.solver.stats.numpy()[probe.solver.layers[1].stats_offset])))
+        probe_switch()
+
+    probe._damping_by_speed = record
+    probe.run(out_dir=str(tmp_path / "probe"), progress=False)
+    v_stop = _speed_switch_inside_frame_3(speeds)
+    assert v_stop is not None, speeds
     a, b = str(tmp_path / "a"), str(tmp_path / "b")
-    Simulation(scene(), "cpu").run(out_dir=a, progress=False)
+    Simulation(scene_at(v_stop), "cpu").run(out_dir=a, progress=False)
     saved = str(tmp_path / "early.ckpt.h5")
     write = ckp.write_checkpoint
 
@@ -175,10 +211,10 @@ def test_resume_mid_frame_drops_later_frames(tmp_path, monkeypatch):
         write(sim, path, point)
         soil = sim.solver.layers[1]
         if getattr(soil, "damping_armed", False) and not getattr(soil, "damping_ended", False):
-            shutil.copy(path, saved)  # the last one before the switch: inside frame 3 (5.46 ms; the batch ends read 1.72e-4 there, 1.62e-4 at 5.91 ms)
+            shutil.copy(path, saved)  # the last one before the switch: inside frame 3
 
     monkeypatch.setattr(ckp, "write_checkpoint", keep_one)
-    Simulation(scene(), "cpu").run(out_dir=b, progress=False)
+    Simulation(scene_at(v_stop), "cpu").run(out_dir=b, progress=False)
     monkeypatch.setattr(ckp, "write_checkpoint", write)
     early = ckp.read_checkpoint(saved)
     assert early.point.frame_count == 3 and 0.005 + 1e-7 < early.time < 0.0075 - 1e-7

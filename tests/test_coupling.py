@@ -246,6 +246,35 @@ def _soil_force_of_background_pressure(form, p_bg, seed=3):
     return s.particle_acceleration.numpy(), s.particle_position.numpy(), w.particle_acceleration.numpy(), x, sc
 
 
+@pytest.mark.parametrize("offset", [(0.0, 0.0), (0.1, 0.0), (0.3, 0.2), (0.5, 0.5)])
+def test_porosity_inside_soil_does_not_ripple_with_the_waters_offset(offset):
+    """Pore water shifted as a whole by a fraction of dx against the submerged-soil lattice
+    sees the soil's porosity n0 = e/(1 + e) inside it whatever the offset. The raw kernel sum
+    over the lattice ripples with the offset (S = 0.99963-1.00107 in 2-D at h = 1.3 dx: the raw
+    sum's n missed by 3e-5 to 1.3e-4 here), which seeping water turned into a pressure drift (RESULTS session 21);
+    water_porosity normalises it by the support. Bound 2e-6: float32 sums of ~20 terms."""
+    sc = warpsph.builtin_scene("submerged-soil")
+    sim = Simulation(sc, "cpu", graph=False)
+    st, dx = sim.state, sc.solver.dx
+    w = st.layers["water"]
+    x = w.particle_position.numpy()
+    x[:, 0] += offset[0] * dx
+    x[:, 1] += offset[1] * dx
+    w.particle_position.assign(x)
+    for lay in sim.solver.layers:
+        lay.build_grid(st)
+    for cpl in sim.solver.couplings:
+        cpl.porosity(st)
+    n = w.particle_porosity.numpy()
+    soil = [b for b in sc.block if b.layer == "soil"][0]
+    h = sc.solver.h_factor * dx
+    inner = ((x[:, 0] > soil.lo[0] + 3 * h) & (x[:, 0] < soil.hi[0] - 3 * h) & (x[:, 1] > soil.lo[1] + 3 * h)
+             & (x[:, 1] < soil.hi[1] - 3 * h))
+    assert inner.sum() > 50
+    e = sc.soil.void_ratio
+    assert np.abs(n[inner] - e / (1.0 + e)).max() < 2e-6, np.abs(n[inner] - e / (1.0 + e)).max()
+
+
 @pytest.mark.parametrize("form", ["difference", "consistent"])
 def test_a_uniform_background_pressure_moves_no_soil(form):
     """A pressure that is the same everywhere exerts no force in the continuum (grad(p +

@@ -9,11 +9,12 @@ p the pore pressure and R = n^2 gamma_w/k (v_w - v_s):
 Discrete form (a = water, s = soil particle, V = m/rho, v_s = (1 - n0) m_s/rho_s0
 the solid volume of a soil particle, constant since grains are incompressible):
 
-    n_a      = 1 - sum_s v_s W_as - sum_w V_w (1 - n_w) W_aw          (water_porosity)
+    n_a      = 1 - c_a (sum_s v_s W_as + sum_w V_w (1 - n_w) W_aw)    (water_porosity;
+             c_a = porosity_scale(S_a): 1/S_a inside soil, 1 across its surface)
     water:   -n grad p = -grad(n p) + p grad n, both in water_momentum: p_a G^n_a with
              G^n_a = sum_b V_b (n_b - n_a) grad_a W_ab, the porosity gradient the
              water's symmetric sum of n p holds; its reaction on the soil is
-    soil:    f_s = -v_s sum_a V_a W_as G^p_a  (= -(1 - n) grad p V_s)     (soil_coupling)
+    soil:    f_s = -v_s sum_a V_a c_a W_as G^p_a  (= -(1 - n) grad p V_s) (soil_coupling)
              G^p_a = sum_b V_b (p_a + p_b) grad_a W_ab (water_momentum)
     drag:    f_a<-s = -m_a chi_a V_s W_as (v_a - v_s + dt (A_a - A_s)) = -f_s<-a
 
@@ -129,6 +130,28 @@ def soil_wall_porosity(
     wall_n[w] = nw
 
 
+SUPPORT_FULL = wp.constant(0.997)  # porosity_scale: S at and above which the solid fraction is support-normalised
+SUPPORT_RAW = wp.constant(0.99)  # ... and below which it is the raw sum
+
+
+@wp.func
+def porosity_scale(weight: float) -> float:
+    """c(S) = 1 + g(S) (1/S - 1), g = clamp((S - SUPPORT_RAW)/(SUPPORT_FULL - SUPPORT_RAW), 0, 1):
+    the factor on the soil's kernel weights in the porosity, n_a = 1 - c_a phi_a (water_porosity),
+    with S = S_a the drag weight. Inside soil (S >= 0.997; the lattice's S runs 0.99963-1.00107
+    in 2-D and 0.9973-1.0008 in 3-D at h = 1.3 dx) c = 1/S, the Shepard (1968) normalisation, so
+    n = 1 - phi/S is free of the lattice ripple of the raw sum; across the soil surface (S < 0.99)
+    c = 1 and the raw sum keeps the surface's profile. The band is narrow so that c - 1 <= 0.003
+    where the support is cut: a blend from 0.97 sharpened the faces' porosity profile and took 1.5 %
+    off the air's flux through a periodic slab (0.964 q -> 0.949 q; 0.974 q with this band). The soil's buoyancy
+    (soil_coupling) weights each water particle's G^p by the same c_a, which keeps the pair
+    identity of docs/THEORY.md section 10 (momentum to round-off)."""
+    g = wp.clamp((weight - SUPPORT_RAW) / (SUPPORT_FULL - SUPPORT_RAW), 0.0, 1.0)
+    if g <= 0.0:
+        return 1.0
+    return 1.0 + g * (1.0 / weight - 1.0)
+
+
 @wp.kernel
 def water_porosity(
     space: Space,
@@ -147,11 +170,16 @@ def water_porosity(
 ):
     """Porosity and drag weight at each water particle from the soil layer:
 
-        n_a = 1 - sum_s v_s W_as - sum_w V_w (1 - n_w) W_aw
+        n_a = 1 - c(S_a) [sum_s v_s W_as + sum_w V_w (1 - n_w) W_aw]
         S_a = sum_s V_s W_as + sum_w V_w W_aw   (walls with n_w < 1; V_s = m_s/rho_s)
 
     (walls.porosity = n_w from soil_wall_porosity), n floored at n_min; n = 1, S = 0
-    away from soil. S_a is the weight of the drag sums of water_drag and soil_coupling,
+    away from soil. c = porosity_scale: where the support is full (S_a >= 0.997) the solid
+    fraction is normalised by it (Shepard 1968), blended into the raw sum (c = 1) as S_a
+    falls to 0.99. On a lattice the raw sum ripples with the water particle's offset from
+    the soil's particles (S = 0.99963-1.00107 in 2-D, 0.9973-1.0008 in 3-D at h = 1.3 dx),
+    and pore water seeping past a rigid skeleton turned that into a drift of its pressure
+    p = EOS(rho/n) (benchmarks/RESULTS.md session 21). S_a is the weight of the drag sums of water_drag and soil_coupling,
     which the implicit coefficient drag_chi needs. The porosity's gradient is taken where
     it is used, over the water particles (water_momentum).
     """
@@ -188,7 +216,7 @@ def water_porosity(
                 wk = walls.volume * kernel_w(space, wp.sqrt(r2), hab)
                 phi += sol * wk
                 wsum += wk
-    n_out[i] = wp.max(1.0 - phi, cp.n_min)
+    n_out[i] = wp.max(1.0 - porosity_scale(wsum) * phi, cp.n_min)
     weight_out[i] = wsum
 
 
@@ -219,12 +247,13 @@ def soil_coupling(
 ):
     """Pore pressure and drag on each soil particle s from the water layer:
 
-        buoyancy:  A_s += -(v_s/m_s) (1 + S_w/S_a) sum_a V_a W_as G^p_a,   S_a = sum_a V_a W_as
+        buoyancy:  A_s += -(v_s/m_s) (1 + S_w/S_a) sum_a V_a c_a W_as G^p_a,   S_a = sum_a V_a W_as
         drag:      D_s  = (1/rho_s) sum_a m_a chi_a W_as (v_a - v_s + dt (A_a - A_s))
 
     G^p_a = sum_b V_b (p_a + p_b) grad_a W_ab (~ grad p) from water_momentum: the
     buoyancy is the exact reaction of the water's p_a G^n_a term (docs/THEORY.md
-    section 10), -v_s grad p = -(1 - n) V_s grad p. Water wall ghosts (weight
+    section 10) with the water's porosity weights c_a W_as (c_a = porosity_scale of its
+    drag weight), -v_s grad p = -(1 - n) V_s grad p. Water wall ghosts (weight
     S_w = sum_w V_w W_ws) take the mean G^p of the water around s (factor
     1 + S_w/S_a; 1 away from walls, so momentum stays exact there). A_s (in
     acc_s, updated in place) is the soil's acceleration without drag, A_a the
@@ -255,7 +284,7 @@ def soil_coupling(
             wgt = kernel_w(space, wp.sqrt(r2), hab)
             va = (ma / rho[a]) * wgt
             sa += va
-            buoy += va * pore_grad[a]
+            buoy += (va * porosity_scale(weight[a])) * pore_grad[a]
             c = ma * drag_chi(cp, n[a], weight[a], dt) * wgt
             s0 += c
             s1 += c * (v[a] + dt * acc[a])
