@@ -176,7 +176,7 @@ def test_resume_mid_frame_drops_later_frames(tmp_path, monkeypatch):
     damping ends once the soil's largest speed, having risen above v_stop, falls below it. v_stop
     is chosen from a probe run's batch-end speeds so that the switch ends the damping inside frame
     3 (_speed_switch_inside_frame_3: the speed spikes to 1.5e-4 m/s in the first batch, rises to
-    ~2e-4 m/s by 3.9 ms and falls below 1.6e-4 by 6.4 ms; v_stop ~1.64e-4 with a margin of 4 % to
+    ~2e-4 m/s by 3.9 ms and falls below 1.6e-4 by 6.4 ms; v_stop ~1.64e-4 with a margin of 2.4 % to
     every batch end's speed, where a fixed value set by hand broke with each change of the physics). The run goes on to its
     end; then the last checkpoint before the switch, inside frame 3 with the switch armed, is put
     back and resumed: the frames written after it are dropped and written again (5 frames, not 7),

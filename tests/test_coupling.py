@@ -250,8 +250,8 @@ def _soil_force_of_background_pressure(form, p_bg, seed=3):
 def test_porosity_inside_soil_does_not_ripple_with_the_waters_offset(offset):
     """Pore water shifted as a whole by a fraction of dx against the submerged-soil lattice
     sees the soil's porosity n0 = e/(1 + e) inside it whatever the offset. The raw kernel sum
-    over the lattice ripples with the offset (S = 0.99963-1.00107 in 2-D at h = 1.3 dx: the raw
-    sum's n missed by 3e-5 to 1.3e-4 here), which seeping water turned into a pressure drift (RESULTS session 21);
+    over the lattice ripples with the offset (here S = 0.99975-1.00107 at h = 1.3 dx: the raw
+    sum's n, forced by c = 1, missed by 3.4e-5 to 6.7e-4), which seeping water turned into a pressure drift (RESULTS session 21);
     water_porosity normalises it by the support. Bound 2e-6: float32 sums of ~20 terms."""
     sc = warpsph.builtin_scene("submerged-soil")
     sim = Simulation(sc, "cpu", graph=False)

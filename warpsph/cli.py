@@ -139,8 +139,9 @@ def _cmd_critical_head(args) -> int:
 
     result = critical_head(scene, device=args.device, threshold=args.threshold, progress=show, graph=_graph(args))
     print(result.text())
-    if air_caveat(scene):
-        print(air_caveat(scene))
+    caveat = air_caveat(scene)
+    if caveat:
+        print(caveat)
     return 0
 
 
