@@ -18,7 +18,8 @@ float32 source stays the one that is read and maintained, and the float64 copy i
   -> ``wp.mat22d/33d``, ``np.float32`` -> ``np.float64``, ``dtype=float`` in host calls ->
   ``dtype=wp.float64``, and ``wp.HashGrid(...)`` gets ``dtype=wp.float64``.
 
-``warpsph/io`` (USD and HDF5 writers, which store float32 by design) is copied unchanged. Comments
+The copy's ``warpsph.PRECISION`` is "float64" (the validation scripts record it, and
+benchmarks/speed_error.py labels such a series "DEVICE, float64"). ``warpsph/io`` (USD and HDF5 writers, which store float32 by design) is copied unchanged. Comments
 are lost in the copy (``ast.unparse``); line numbers in Warp's error messages refer to the copy.
 The copy runs on the CPU and on CUDA without graph capture (the graph's descriptor guard assumes
 the float32 grid's layout and switches itself off on a mismatch).
@@ -151,7 +152,12 @@ def build(out_dir: Path, src: Path = SRC) -> Path:
         if rel.parts[0] in UNCHANGED:
             continue
         name = ".".join(("warpsph",) + rel.with_suffix("").parts).removesuffix(".__init__")
-        (dst / rel).write_text(convert_source(path.read_text(), float_globals(name)))
+        text = convert_source(path.read_text(), float_globals(name))
+        if rel == Path("__init__.py"):
+            text = text.replace("PRECISION = 'float32'", "PRECISION = 'float64'")
+            if "PRECISION = 'float64'" not in text:
+                raise RuntimeError("warpsph/__init__.py: PRECISION = 'float32' not found; the copy would not say it is float64")
+        (dst / rel).write_text(text)
     return dst
 
 

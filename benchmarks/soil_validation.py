@@ -93,7 +93,7 @@ def main(argv=None):
           f"{4.30 * 0.5**0.72:.2f}-{1 + 3.25 * 0.5**0.96:.2f} = {0.2 * 4.30 * 0.5**0.72:.3f}-{0.2 * (1 + 3.25 * 0.5**0.96):.3f} m, "
           f"final height h0 = 0.100 m; quasi-2-D sands (Lube et al. 2005) L_0 (1 + 1.2 a) = {0.2 * (1 + 1.2 * 0.5):.3f} m")
     with open(os.path.join(args.out, "soil_validation.json"), "w") as fh:
-        json.dump({"device": dname, "results": res}, fh, indent=1)
+        json.dump({"device": dname, "precision": warpsph.PRECISION, "results": res}, fh, indent=1)
 
 
 if __name__ == "__main__":

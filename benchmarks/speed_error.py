@@ -64,7 +64,15 @@ def series(path: str) -> tuple[str, dict[str, list[tuple[float, float, float]]]]
                if key in r and "wall_s" in r and math.isfinite(float(r[key])) and float(r[key]) > 0.0]
         if pts:
             out[case] = sorted(pts)
-    return data.get("device", path), out
+    return label(data, path), out
+
+
+def label(data: dict, path: str) -> str:
+    """A series' name: its device, and its precision where that is not float32 (warpsph.PRECISION, written by
+    validation.py and soil_validation.py; benchmarks/float64_build.py makes a float64 copy)."""
+    device = data.get("device", path)
+    precision = data.get("precision", "float32")
+    return device if precision == "float32" else f"{device}, {precision}"
 
 
 def orders(pts: list[tuple[float, float, float]]) -> list[tuple[float, float]]:

@@ -180,7 +180,7 @@ def main(argv=None):
             results[name] = [dict(error=str(exc))]
         print(table(name, results[name], dname), flush=True)
         with open(os.path.join(args.out, "validation.json"), "w") as fh:
-            json.dump({"device": dname, "solver": SOLVER, "results": results}, fh, indent=1)
+            json.dump({"device": dname, "precision": warpsph.PRECISION, "solver": SOLVER, "results": results}, fh, indent=1)
 
 
 if __name__ == "__main__":

@@ -89,7 +89,7 @@ from warpsph.simulation import Simulation
 scene = warpsph.builtin_scene("submerged-soil")
 sim = Simulation(scene, device="cpu")
 sim.advance_to(float(sys.argv[1]))
-out = {"file": warpsph.__file__, "steps": int(sim.state.step)}
+out = {"file": warpsph.__file__, "precision": warpsph.PRECISION, "steps": int(sim.state.step)}
 for name, ls in sim.state.layers.items():
     order = np.argsort(ls.particle_id.numpy())
     for f in ("particle_position", "particle_density"):
@@ -123,6 +123,7 @@ def test_float64_copy_runs_a_coupled_scene_to_the_float32_answer(fb, tmp_path):
     r32 = _run(tmp_path, "", "f32", t_end)
     r64 = _run(tmp_path, str(tmp_path / "f64"), "f64", t_end)
     assert Path(r64["file"]).is_relative_to(tmp_path / "f64") and not Path(r32["file"]).is_relative_to(tmp_path)
+    assert (r32["precision"], r64["precision"]) == ("float32", "float64")
     assert r32["dt"] == "float32" and r64["dt"] == "float64"
     steps = max(r32["steps"], r64["steps"])
     for key in ("water.particle_position", "water.particle_density", "soil.particle_position",

@@ -42,3 +42,14 @@ def test_order_and_cost_slope_of_a_power_law(se, tmp_path):
     se.main([str(a), str(b), "--md", str(tmp_path / "t.md"), "--png", str(tmp_path / "p.png")])
     assert (tmp_path / "t.md").read_text().count("\n") == 2 + 6
     assert (tmp_path / "p.png").stat().st_size > 1000  # matplotlib is a core dependency
+
+
+def test_a_float64_series_is_its_own_line(se, tmp_path):
+    """The same device in float32 (or a file from before the precision was recorded) and in float64 (a run of
+    the benchmarks/float64_build.py copy) are two series, not one."""
+    rows = [dict(n=n, wall_s=float(n) ** 3, l2_steady=3.0 * n**-2.0) for n in (10, 20)]
+    for name, extra in (("old", {}), ("f32", {"precision": "float32"}), ("f64", {"precision": "float64"})):
+        (tmp_path / f"{name}.json").write_text(json.dumps({"device": "cpu (1 thread)", **extra,
+                                                            "results": {"poiseuille": rows}}))
+    labels = [se.series(str(tmp_path / f"{name}.json"))[0] for name in ("old", "f32", "f64")]
+    assert labels == ["cpu (1 thread)", "cpu (1 thread)", "cpu (1 thread), float64"]

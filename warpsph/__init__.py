@@ -6,12 +6,14 @@ in space. ``ModelBuilder -> Model -> State``; ``Solver.step(state_in, state_out)
 """
 
 __version__ = "0.1.0"
+PRECISION = "float32"
+"""The kernels' floating-point type (benchmarks/float64_build.py writes a float64 copy of the package)."""
 
 from .config import Scene, load_scene, scene_to_toml  # noqa: E402
 from .params import ConfigError  # noqa: E402
 from .scenes import builtin_names, builtin_scene  # noqa: E402
 
-__all__ = ["__version__", "Scene", "load_scene", "scene_to_toml", "ConfigError", "builtin_names", "builtin_scene",
+__all__ = ["__version__", "PRECISION", "Scene", "load_scene", "scene_to_toml", "ConfigError", "builtin_names", "builtin_scene",
            "ModelBuilder", "Model", "State", "Solver", "Simulation", "InstabilityError"]
 
 
