@@ -19,10 +19,14 @@ float32 source stays the one that is read and maintained, and the float64 copy i
   ``dtype=wp.float64``, and ``wp.HashGrid(...)`` gets ``dtype=wp.float64``.
 
 The copy's ``warpsph.PRECISION`` is "float64" (the validation scripts record it, and
-benchmarks/speed_error.py labels such a series "DEVICE, float64"). ``warpsph/io`` (USD and HDF5 writers, which store float32 by design) is copied unchanged. Comments
+benchmarks/speed_error.py labels such a series "DEVICE, float64"); a checkpoint is resumed only by
+the build that wrote it (checkpoint.restore compares the arrays' dtypes). ``warpsph/io`` is copied
+unchanged: USD stores float32 as always, HDF5 stores the arrays as they come (float64 here). Comments
 are lost in the copy (``ast.unparse``); line numbers in Warp's error messages refer to the copy.
-The copy runs on the CPU and on CUDA without graph capture (the graph's descriptor guard assumes
-the float32 grid's layout and switches itself off on a mismatch).
+The copy runs on the CPU and on CUDA; on CUDA a scene with several layers runs with direct launches,
+since the grid-descriptor guard that graph capture needs knows the float32 grid's layout only
+(neighbors.GridDescriptorGuard refuses another grid). Float constants are looked up in the
+installed (float32) package's modules, so build from the package that is imported.
 """
 
 from __future__ import annotations
@@ -33,7 +37,7 @@ import importlib
 import shutil
 from pathlib import Path
 
-SRC = Path(__file__).resolve().parents[1] / "warpsph"
+SRC = Path(importlib.import_module("warpsph").__file__).resolve().parent
 
 WP_RENAMES = {"float32": "float64", "vec2": "vec2d", "vec3": "vec3d", "vec4": "vec4d",
               "mat22": "mat22d", "mat33": "mat33d", "mat44": "mat44d"}
@@ -141,8 +145,12 @@ def convert_source(text: str, floats: set[str]) -> str:
     return ast.unparse(ast.fix_missing_locations(tree)) + "\n"
 
 
-def build(out_dir: Path, src: Path = SRC) -> Path:
-    """Write ``out_dir/warpsph``, the float64 copy of the package at ``src``; returns its path."""
+def build(out_dir: Path) -> Path:
+    """Write ``out_dir/warpsph``, the float64 copy of the imported package (``SRC``); returns its path."""
+    src = SRC
+    if importlib.import_module("warpsph").PRECISION != "float32":
+        raise RuntimeError(f"{src} is already a {importlib.import_module('warpsph').PRECISION} copy; build from the "
+                           "float32 package (leave PYTHONPATH off the copy)")
     dst = Path(out_dir) / "warpsph"
     if dst.exists():
         shutil.rmtree(dst)

@@ -623,3 +623,19 @@ def test_ctrl_c_with_the_last_frame_completes(tmp_path, sigint_original, where):
     ck = ckp.read_checkpoint(ckp.checkpoint_path(out, "hydrostatic"))
     assert ck.point.frame_count == frames + 1 and ck.time == pytest.approx(t_end, abs=1e-9)  # t_end to 1e-6 dt
     assert signal.getsignal(signal.SIGINT) is original
+
+
+def test_resume_refuses_a_checkpoint_of_another_precision(tmp_path):
+    """A checkpoint holds the raw state arrays; one written by the float64 copy (benchmarks/float64_build.py)
+    and resumed by this build (or the reverse) would be cast silently and no longer continue bit for bit."""
+    import h5py  # noqa: PLC0415
+
+    Simulation(_scene("hydrostatic", 0.005, 1), "cpu").run(out_dir=str(tmp_path), progress=False)
+    path = ckp.checkpoint_path(str(tmp_path), "hydrostatic")
+    with h5py.File(path, "r+") as f:  # as the float64 copy writes it
+        dt = f["state/dt"][()]
+        del f["state/dt"]
+        f.create_dataset("state/dt", data=dt.astype(np.float64))
+    with pytest.raises(ConfigError, match=r"state/dt in .* is float64, this build's state is float32 "
+                                          r"\(warpsph.PRECISION = 'float32'\)"):
+        Simulation.resume(str(tmp_path))

@@ -75,8 +75,35 @@ def test_device_code_is_retyped_and_host_code_is_not(fb):
 
 def test_float_globals_lists_only_python_floats(fb):
     names = fb.float_globals("warpsph.kernels_coupling")
-    assert "G_STANDARD" in names  # 9.81, used inside the coupling kernels
+    assert {"SUPPORT_RAW", "SUPPORT_FULL"} <= names  # read by porosity_scale, a wp.func
     assert "wp" not in names and "CouplingParams" not in names
+
+
+LITERALS = '''
+import warp as wp
+THIRD = 1.0 / 3.0
+
+@wp.kernel
+def literals(out: wp.array(dtype=float)):
+    out[0] = 0.1
+    out[1] = THIRD
+    out[2] = 0.1 * 3.0 - 0.3
+'''
+
+
+def test_a_retyped_literal_keeps_its_double_digits(fb, tmp_path):
+    """wp.float64(c) of a Python constant is folded from the Python value: 0.1 is the double 0.1, not the
+    float32 0.1 widened (which differs by 1.5e-9), and arithmetic on literals is done in double."""
+    path = tmp_path / "literals64.py"
+    path.write_text(fb.convert_source(LITERALS, {"THIRD"}))
+    mod = load_script(path)
+    import warp as wp  # noqa: PLC0415
+
+    out = wp.zeros(3, dtype=wp.float64, device="cpu")
+    wp.launch(mod.literals, dim=1, inputs=[out], device="cpu")
+    got = out.numpy()
+    assert got[0] == 0.1 and got[1] == 1.0 / 3.0 and got[2] == 0.1 * 3.0 - 0.3
+    assert float(np.float32(0.1)) != 0.1  # the check can tell the two apart
 
 
 RUN = r'''
@@ -88,13 +115,21 @@ import warpsph
 from warpsph.simulation import Simulation
 scene = warpsph.builtin_scene("submerged-soil")
 sim = Simulation(scene, device="cpu")
+FIELDS = ("particle_position", "particle_density")
+start = {(name, f): getattr(ls, f).numpy()[np.argsort(ls.particle_id.numpy())].copy()
+         for name, ls in sim.state.layers.items() for f in FIELDS}
 sim.advance_to(float(sys.argv[1]))
 out = {"file": warpsph.__file__, "precision": warpsph.PRECISION, "steps": int(sim.state.step)}
 for name, ls in sim.state.layers.items():
     order = np.argsort(ls.particle_id.numpy())
-    for f in ("particle_position", "particle_density"):
+    for f in FIELDS:
         a = getattr(ls, f)
-        out[f"{name}.{f}"] = [str(a.dtype.__name__), a.numpy()[order].tolist()]
+        out[f"{name}.{f}"] = [str(a.dtype.__name__), a.numpy()[order].tolist(), start[(name, f)].tolist()]
+# every kernel module compiles in this build, also those the scene does not launch (air, reservoirs, probes)
+import importlib, pkgutil
+for m in pkgutil.iter_modules(warpsph.__path__):
+    if m.name.startswith("kernels_"):
+        wp.load_module(importlib.import_module("warpsph." + m.name), device="cpu")
 out["dt"] = str(sim.state.dt.dtype.__name__)
 json.dump(out, open(sys.argv[2], "w"))
 '''
@@ -125,16 +160,20 @@ def test_float64_copy_runs_a_coupled_scene_to_the_float32_answer(fb, tmp_path):
     assert Path(r64["file"]).is_relative_to(tmp_path / "f64") and not Path(r32["file"]).is_relative_to(tmp_path)
     assert (r32["precision"], r64["precision"]) == ("float32", "float64")
     assert r32["dt"] == "float32" and r64["dt"] == "float64"
-    steps = max(r32["steps"], r64["steps"])
+    steps = r32["steps"]
+    assert steps > 0 and r64["steps"] == steps  # the same fixed step in both
     for key in ("water.particle_position", "water.particle_density", "soil.particle_position",
                 "soil.particle_density"):
-        (t32, a32), (t64, a64) = r32[key], r64[key]
+        (t32, a32, _), (t64, a64, s64) = r32[key], r64[key]
         assert t32 in ("float32", "vec3f") and t64 in ("float64", "vec3d"), key
-        a32, a64 = np.asarray(a32), np.asarray(a64)
+        a32, a64, s64 = np.asarray(a32), np.asarray(a64), np.asarray(s64)
         ulp = np.spacing(np.float32(np.abs(a64).max()))
         diff = np.abs(a64 - a32).max()
         assert diff <= steps * ulp / 2, (key, diff, steps * ulp / 2)
         assert diff > 0, key  # the precision really changed
-        moving = a64[a64 != 0]
-        not_f32 = np.mean(moving.astype(np.float32).astype(np.float64) != moving)
-        assert not_f32 > 0.9, (key, not_f32)  # float64 values, not widened float32 ones
+        # what the run changed was computed in double: a float32 sum stored in float64 would leave changes
+        # that are differences of nearby float32 values, all exact in float32 (Sterbenz)
+        change = (a64 - s64)[a64 != s64]
+        assert change.size > 0.5 * a64.size, key
+        not_f32 = np.mean(change.astype(np.float32).astype(np.float64) != change)
+        assert not_f32 > 0.9, (key, not_f32)

@@ -15,7 +15,8 @@ particle order, so the next step sums over neighbours in the same order)::
                                   step, initialized, frame_count, frames, t_end, usd, h5,
                                   wall_time (seconds since the epoch)
     /state/time (1,) float64      simulated time [s]
-    /state/dt   (1,) float32      the next step's dt [s]
+    /state/dt   (1,) float32      the next step's dt [s] (the state's arrays are float64 in the
+                                  float64 copy of benchmarks/float64_build.py; resume checks the dtypes)
     /state/layers/<layer>/<name>  every array of LayerState (particle_*, wall_*,
                                   stress_grad_prev.0/.1/.2)
     /solver/stats                 max |v|, max |a|, guard flag of the last step (the
@@ -65,7 +66,7 @@ import h5py
 import numpy as np
 import warp as wp
 
-from . import __version__
+from . import PRECISION, __version__
 from .config import scene_to_toml
 from .io.hdf5 import LIBVER, fsync_path
 from .params import ConfigError
@@ -253,10 +254,13 @@ def restore(sim, ck: Checkpoint) -> None:
         diff = sorted(set(target) ^ set(ck.arrays))
         raise ConfigError(f"resume: the checkpoint {ck.path!r} does not match its scene (arrays {diff[:4]})")
     for key, arr in target.items():
-        data = ck.arrays[key]
-        if data.shape != arr.numpy().shape:
+        data, now = ck.arrays[key], arr.numpy()
+        if data.shape != now.shape:
             raise ConfigError(f"resume: {key} in {ck.path!r} has shape {data.shape}, the scene needs "
-                              f"{arr.numpy().shape}")
+                              f"{now.shape}")
+        if data.dtype != now.dtype:  # e.g. a float32 run resumed by the float64 copy (warpsph.PRECISION)
+            raise ConfigError(f"resume: {key} in {ck.path!r} is {data.dtype}, this build's state is {now.dtype} "
+                              f"(warpsph.PRECISION = {PRECISION!r}); resume it with the build that wrote it")
         arr.assign(np.ascontiguousarray(data))
     sim.state.step = ck.step
     sim.state.initialized = ck.initialized

@@ -218,7 +218,8 @@ def _initial_stress(lm: LayerModel, device) -> wp.array:
 
 @dataclass
 class State:
-    """All time-varying data. ``time`` (float64) and ``dt`` (float32) live on the device
+    """All time-varying data. ``time`` (float64) and ``dt`` (float32, like every state array; float64 in
+    the copy benchmarks/float64_build.py writes) live on the device
     so that a step needs no host round-trip; read them with :meth:`time_host`."""
 
     layers: dict[str, LayerState]

@@ -91,6 +91,9 @@ class GridDescriptorGuard:
         """After a direct build: keep the descriptor (True) if its layout is the one assumed."""
         if not wp.get_device(self.device).is_cuda:
             return False
+        if getattr(self.grid.dtype, "__name__", "") != "float32":  # the layout below is the float32 grid's
+            self._view = self._saved = None
+            return False
         view = wp.array(ptr=self.grid.id, dtype=wp.uint8, shape=(_DESCRIPTOR_BYTES,), device=self.device,
                         copy=False)
         if not descriptor_layout_ok(view.numpy().tobytes(), dims, count, radius):
