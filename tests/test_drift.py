@@ -50,3 +50,39 @@ def test_creep_below_half_an_ulp_is_not_lost(device):
         plain = (plain + step).astype(np.float32)
     low = np.abs(x0[:, :2]) >= 0.125  # ulp >= 1.49e-8 there: both components below half of it
     assert np.array_equal(plain[low[:, 1], 1], x0[low[:, 1], 1])
+
+
+def test_density_increments_below_half_an_ulp_are_not_lost(device):
+    """The fluids' density update sums with the same compensation (kernels_water.water_density_update): at
+    1000 kg/m^3 a float32 density has an ulp of 6.1e-5; a rate giving 0.1 ulp a step adds nothing when
+    rho += dt drho/dt is rounded every step, while the compensated sum after N steps is N dt drho/dt to
+    within one ulp of rho (and rho + r to far below). The floor clears the remainder."""
+    sc = warpsph.builtin_scene("hydrostatic")
+    sc.solver.dx = 0.1  # a coarse tank: only the density update runs here
+    sim = Simulation(sc, device)
+    lay = sim.solver.layers[0]
+    ls = sim.state.layers[lay.name]
+    rho0 = np.full(ls.particle_density.shape, 1000.0, np.float32)
+    ls.particle_density.assign(rho0)
+    ulp = float(np.spacing(np.float32(1000.0)))  # 6.1e-5 kg/m^3
+    dt = 2.5e-5
+    rate = 0.1 * ulp / dt  # 0.1 ulp a step
+    ls.particle_density_rate.fill_(rate)
+    sim.state.dt.fill_(dt)
+    steps = 500
+    for _ in range(steps):
+        lay.density_update(sim.state, sim.state.dt)
+    rho = ls.particle_density.numpy().astype(np.float64)
+    r = ls.particle_density_residual.numpy().astype(np.float64)
+    want = 1000.0 + steps * float(np.float32(dt)) * float(np.float32(rate))  # 50 ulp above 1000
+    assert np.all(np.abs(rho - want) <= ulp)  # moved with the rate, not frozen
+    assert np.all(np.abs(rho + r - want) < 1e-3 * ulp)
+    plain = np.float32(1000.0)  # what the uncompensated sum gives: nothing (the test's reason)
+    for _ in range(steps):
+        plain = np.float32(plain + np.float32(np.float32(dt) * np.float32(rate)))
+    assert plain == np.float32(1000.0)
+    # the floor (rho_floor rho0 n) clears the remainder
+    ls.particle_density_rate.fill_(-1.0e9)
+    lay.density_update(sim.state, sim.state.dt)
+    assert np.all(ls.particle_density_residual.numpy() == 0.0)
+    assert np.all(ls.particle_density.numpy() > 0.0)

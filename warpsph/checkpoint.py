@@ -77,8 +77,9 @@ SUFFIX = ".ckpt.h5"
 LAST_GOOD = ".last_good" + SUFFIX
 """File name ending of the last good state an instability left: ``<scene>.last_good.ckpt.h5``."""
 
-FORMAT, VERSION = "warpsph-checkpoint", 3  # 2: water pore_grad (scratch) replaced porosity_grad;
-# 3: particle_position_residual (the compensated drift)
+FORMAT, VERSION = "warpsph-checkpoint", 4  # 2: water pore_grad (scratch) replaced porosity_grad;
+# 3: particle_position_residual (the compensated drift); 4: particle_density_residual (the fluids'
+# compensated density update)
 
 
 @dataclass

@@ -307,16 +307,32 @@ def water_density_update(
     drho: wp.array(dtype=float),
     mass: wp.array(dtype=float),
     poro: wp.array(dtype=float),
+    res: wp.array(dtype=float),
     rho_out: wp.array(dtype=float),
     p_out: wp.array(dtype=float),
     h_out: wp.array(dtype=float),
 ):
-    """rho^(n+1) = rho^n + dt drho/dt, floored at rho_floor rho0 n (water: spray that has lost
-    its neighbours, whose continuity density would fall towards 0 and its tension p/rho^2 grow
-    without bound; docs/THEORY.md section 2), the pore pressure p = EOS(rho^(n+1)/n) of the
-    intrinsic density and, if variable, h from m/rho."""
+    """rho^(n+1) = rho^n + dt drho/dt, summed with compensation, floored at rho_floor rho0 n
+    (water: spray that has lost its neighbours, whose continuity density would fall towards 0
+    and its tension p/rho^2 grow without bound; docs/THEORY.md section 2), the pore pressure
+    p = EOS(rho^(n+1)/n) of the intrinsic density and, if variable, h from m/rho.
+
+    Compensated (Kahan 1965; Dekker 1971, Fast2Sum, exact for |d| <= |rho|), like the drift:
+        d = dt drho/dt + r^n,  rho^(n+1) = fl(rho^n + d),  r^(n+1) = d - (rho^(n+1) - rho^n)
+    so an increment below half an ulp of rho (3.05e-5 kg/m^3 at 1000) is kept in r instead of
+    lost: in slow steady flow the density otherwise freezes (Poiseuille at n = 40: 99.6-100 %
+    of the increments lost, the L2 error stuck 16 % above float64's; docs/THEORY.md section 6).
+    The floor clears r."""
     i = wp.tid()
-    r = wp.max(rho[i] + float(dt_arr[0]) * drho[i], wat.rho_floor * wat.rho0 * poro[i])
+    r0 = rho[i]
+    d = float(dt_arr[0]) * drho[i] + res[i]
+    r = r0 + d
+    rest = d - (r - r0)
+    floor = wat.rho_floor * wat.rho0 * poro[i]
+    if r < floor:
+        r = floor
+        rest = 0.0
+    res[i] = rest
     rho_out[i] = r
     p_out[i] = tait_pressure(r / poro[i], wat)
     if wat.variable_h != 0:

@@ -150,6 +150,8 @@ class LayerState:
     # water only (None for soil): porosity seen from the soil layer (1 without soil)
     particle_mass: wp.array = None  # per-particle mass [kg]: n0 LayerModel.initial_mass (n0 set at the first initialize)
     particle_porosity: wp.array = None  # n at the particle (kernels_coupling.water_porosity)
+    particle_density_residual: wp.array = None  # the density update's sub-ulp remainder
+    # (kernels_water.water_density_update) [kg/m^3]
     pore_grad: wp.array = None  # G^p ~ grad p [Pa/m], for the soil's buoyancy (coupled scenes; else empty;
     # written and read within a step, so neither reordered nor checkpointed: checkpoint.SCRATCH)
     drag_weight: wp.array = None  # S_a = sum_s V_s W_as, the drag sums' weight (kernels_coupling.water_porosity;
@@ -191,6 +193,7 @@ class LayerState:
             wall_stress=mat(wall_count),
             particle_mass=None if soil else wp.array(lm.initial_mass, dtype=float, device=device),
             particle_porosity=None if soil else wp.ones(n, dtype=float, device=device),
+            particle_density_residual=None if soil else wp.zeros(n, dtype=float, device=device),
             pore_grad=None if soil else wp.zeros(n if coupled else 0, dtype=wp.vec3, device=device),
             drag_weight=None if soil else wp.zeros(n if coupled else 0, dtype=float, device=device),
             density_grad=None if soil else wp.zeros(n if renorm else 0, dtype=wp.vec3, device=device),

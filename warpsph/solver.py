@@ -201,7 +201,7 @@ class Solver:
                 lay_out = state_out.layers[name]
                 for key in ("particle_density", "particle_h", "particle_id", "particle_stress",
                             "particle_plastic_strain", "particle_initial_position", "particle_mass",
-                            "particle_porosity", "wall_porosity",
+                            "particle_porosity", "particle_density_residual", "wall_porosity",
                             "particle_stress_diffusion", "particle_stress_grad_x", "particle_stress_grad_y",
                             "particle_stress_grad_z"):
                     if getattr(lay_in, key) is not None:

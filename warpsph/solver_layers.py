@@ -190,7 +190,7 @@ class WaterLayerSolver(LayerSolver):
         m = self.model
         wp.launch(kw.water_density_update, dim=self.layer.count, device=m.device,
                   inputs=[m.space, self.params, dt, b.particle_density, b.particle_density_rate, b.particle_mass,
-                          b.particle_porosity],
+                          b.particle_porosity, b.particle_density_residual],
                   outputs=[b.particle_density, b.particle_pressure, b.particle_h])
 
     def wall_ghosts(self, so: State):
