@@ -148,11 +148,16 @@ def convert_source(text: str, floats: set[str]) -> str:
 def build(out_dir: Path) -> Path:
     """Write ``out_dir/warpsph``, the float64 copy of the imported package (``SRC``); returns its path."""
     src = SRC
-    if importlib.import_module("warpsph").PRECISION != "float32":
-        raise RuntimeError(f"{src} is already a {importlib.import_module('warpsph').PRECISION} copy; build from the "
-                           "float32 package (leave PYTHONPATH off the copy)")
+    precision = importlib.import_module("warpsph").PRECISION
+    if precision != "float32":
+        raise RuntimeError(f"{src} is already a {precision} copy; build from the float32 package (leave PYTHONPATH "
+                           "off the copy)")
     dst = Path(out_dir) / "warpsph"
-    if dst.exists():
+    if dst.exists():  # replace an earlier copy, never anything else (e.g. OUT_DIR = the repository: the source)
+        init = dst / "__init__.py"
+        if dst.resolve() == src or not init.is_file() or "PRECISION = 'float64'" not in init.read_text():
+            raise RuntimeError(f"out_dir: {dst} exists and is not an earlier float64 copy; give a folder "
+                               "without a warpsph package in it (or one this script wrote)")
         shutil.rmtree(dst)
     shutil.copytree(src, dst, ignore=shutil.ignore_patterns("__pycache__"))
     for path in sorted(src.rglob("*.py")):

@@ -54,6 +54,16 @@ def _defs(tree):
     return {n.name: n for n in ast.walk(tree) if isinstance(n, (ast.FunctionDef, ast.ClassDef))}
 
 
+def test_build_replaces_only_an_earlier_copy(fb, tmp_path):
+    """OUT_DIR/warpsph is deleted before the copy is written: only if it is an earlier float64 copy, never
+    another package (the source itself, were OUT_DIR the repository)."""
+    (tmp_path / "warpsph").mkdir()
+    (tmp_path / "warpsph" / "__init__.py").write_text("PRECISION = 'float32'\n")
+    with pytest.raises(RuntimeError, match="exists and is not an earlier float64 copy"):
+        fb.build(tmp_path)
+    assert (tmp_path / "warpsph" / "__init__.py").read_text() == "PRECISION = 'float32'\n"
+
+
 def test_device_code_is_retyped_and_host_code_is_not(fb):
     out = ast.parse(fb.convert_source(SOURCE, {"C"}))
     d = {name: ast.unparse(node) for name, node in _defs(out).items()}
@@ -140,8 +150,9 @@ def _run(tmp_path, pythonpath, tag, t_end):
     script.write_text(RUN)
     out = tmp_path / f"{tag}.json"
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in (pythonpath, str(REPO)) if p))
-    subprocess.run([sys.executable, str(script), str(t_end), str(out)], check=True, env=env, cwd=tmp_path,
-                   capture_output=True, text=True, timeout=600)
+    done = subprocess.run([sys.executable, str(script), str(t_end), str(out)], env=env, cwd=tmp_path,
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, f"{tag} run failed:\n{done.stderr[-4000:]}"
     return json.loads(out.read_text())
 
 
@@ -149,10 +160,12 @@ def test_float64_copy_runs_a_coupled_scene_to_the_float32_answer(fb, tmp_path):
     """submerged-soil (water, soil, coupling, walls) to t = 0.005 s in both builds.
 
     The float64 copy must hold every state array in float64 (and values a float32 cannot hold), and
-    differ from the float32 run only by float32 rounding: each of the N steps rounds a particle's
-    position and density by at most half an ulp, so, with no instability to amplify it over so few
-    steps, the two runs may differ by at most N ulp/2 (positions: the compensated drift keeps even
-    that from accumulating). A wrongly retyped literal or term would differ by orders more."""
+    differ from the float32 run only by float32 rounding. Each of the N steps rounds a particle's
+    position and density by at most half an ulp, so N ulp/2 is what the rounding itself can add up
+    to; it is not a bound once differences are amplified (pressure feeds back through c0^2 drho), so
+    the window is kept short and near static: 88 steps of a submerged layer at rest, where the
+    measured differences are 2-50 % of it. A wrongly retyped literal or term differs by far more
+    (the literal 0.5 off by 1e-4: 16 times the bound)."""
     t_end = 0.005
     fb.build(tmp_path / "f64")
     r32 = _run(tmp_path, "", "f32", t_end)
