@@ -10,7 +10,6 @@ equality; floats are written with repr, which round-trips exactly).
 
 import copy
 import math
-import tomllib
 
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
@@ -18,7 +17,7 @@ from hypothesis import strategies as st
 
 import warpsph
 from warpsph import ConfigError, builtin_names, builtin_scene, load_scene, scene_to_toml
-from warpsph.config import Scene, scene_from_dict
+from warpsph.config import Scene, scene_from_dict, tomllib
 from warpsph.scenes import builtin_text
 
 BUILTIN = ["air-escape", "air-pocket", "cohesive-block", "column-collapse", "dam-break", "darcy-column", "darcy-reservoirs", "geostatic",

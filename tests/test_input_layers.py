@@ -6,7 +6,6 @@ the water-only tables."""
 
 import copy
 import math
-import tomllib
 
 import numpy as np
 import pytest
@@ -17,7 +16,7 @@ from hypothesis import strategies as st
 import warpsph
 from warpsph import ConfigError, load_scene, scene_to_toml
 from warpsph.builder import builder_from_scene
-from warpsph.config import scene_from_dict
+from warpsph.config import scene_from_dict, tomllib
 from warpsph.scenes import builtin_text
 from warpsph.simulation import Simulation
 

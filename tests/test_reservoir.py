@@ -1,14 +1,12 @@
 """Head-controlled reservoirs (warpsph.reservoir): the downstream level is held, the moved
 water lands on the upstream surface, the ledger is exact."""
 
-import tomllib
-
 import numpy as np
 import pytest
 
 import warpsph
 from warpsph import ConfigError
-from warpsph.config import ReservoirConfig, scene_from_dict, scene_to_toml
+from warpsph.config import ReservoirConfig, scene_from_dict, scene_to_toml, tomllib
 from warpsph.simulation import Simulation
 
 

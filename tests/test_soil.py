@@ -172,7 +172,7 @@ def test_soil_presets_and_derived_properties():
 ])
 def test_bad_soil_values_name_the_field(field, value, needle):
     from warpsph.config import scene_from_dict
-    import tomllib
+    from warpsph.config import tomllib
 
     d = tomllib.loads(warpsph.scenes.builtin_text("geostatic"))
     d["soil"]["friction_angle"] = 30.0
