@@ -232,6 +232,54 @@ def test_heave_onset_gradient_reads_the_line_at_the_crossing():
     assert all(v != v for v in heave_onset_gradient(t, i, np.zeros_like(t), 5e-4))  # never crossed: nan
 
 
+def test_heave_onset_gradient_uses_every_frame_when_the_onset_is_early():
+    """An onset within 0.3 s of the ramp's start leaves fewer than three frames past t_min:
+    the line then goes through every frame up to the crossing (before, the reading was nan)."""
+    from warpsph.piping import heave_onset_gradient
+
+    t = [0.1, 0.2, 0.3, 0.4]
+    tc, h = heave_onset_gradient(t, [0.20, 0.21, 0.22, 0.23], [0.0, 0.0, 1e-3, 2e-3], 5e-4)
+    assert tc == pytest.approx(0.25) and h == pytest.approx(0.215)
+
+
+def test_critical_head_reads_the_head_at_the_interpolated_crossing(monkeypatch):
+    """warpsph critical-head reads H by the rule of the benchmarks' ramp series
+    (heave_onset_gradient): at the time the prism's heave crosses the threshold, interpolated
+    between frames, on the line through the heads of the frames from 0.3 s. A scripted run
+    (frames every 0.1 s; H = 0.19 + 0.02 t with a +-2 mm scatter alternating frame to frame; the
+    heave 1 mm/s from 0.15 s): 0.5 mm at t = 0.65 s, between the frames at 0.6 and 0.7 s, where
+    the ramp is at 0.203 m. The former rule (the line through every frame, read at the first
+    frame past onset, 0.7 s) is 1 mm higher, and so fails the 0.5 mm bound at the end."""
+    from warpsph import piping, reservoir, simulation
+
+    sc = ramp_scene(warpsph.builtin_scene("sheet-pile-loose"), 0.19, 0.25, 3.0)
+    sc.output.frames = 30
+
+    class Scripted:  # its frame is the time it was advanced to
+        def __init__(self, scene, device=None, graph=None):
+            self.t = 0.0
+
+        def advance_to(self, t):
+            self.t = t
+
+        def frame(self):
+            return self.t
+
+    def head(t):
+        return 0.19 + 0.02 * t + (0.002 if round(t / 0.1) % 2 else -0.002)
+
+    monkeypatch.setattr(simulation, "Simulation", Scripted)
+    monkeypatch.setattr(reservoir, "free_water_heads", lambda t, *a, **k: (head(t), 0.0))
+    monkeypatch.setattr(piping, "prism_heave", lambda t, *a: max(0.0, t - 0.15) * 1e-3)
+    r = piping.critical_head(sc, "cpu")
+    assert r.onset_time == pytest.approx(0.65)
+    assert r.times == pytest.approx([0.1 * k for k in range(1, 8)])  # it stops at the first frame past onset
+    late = [0.3, 0.4, 0.5, 0.6, 0.7]
+    assert r.critical_head == pytest.approx(np.polyval(np.polyfit(late, [head(t) for t in late], 1), 0.65),
+                                            abs=1e-12)
+    assert abs(r.critical_head - (0.19 + 0.02 * 0.65)) < 5e-4
+
+
 @pytest.mark.parametrize("kw,match", [(dict(heave_threshold=0.0), "heave_threshold"),
                                       (dict(heave_threshold=-1e-3), "heave_threshold"),
                                       (dict(stop_factor=0.5), "stop_factor")])

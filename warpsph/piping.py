@@ -9,9 +9,12 @@ D/150, 0.5 mm for D = 0.075 m: 25x the elastic heave of the dense scene at 0.9 H
 0.02 mm, and below the 1-3 mm the loose prism heaves at 1.1 H_c; measured in
 benchmarks/RESULTS.md). The critical head is the head difference H = h_u - h_d
 (free-water heads of the two reservoirs, warpsph.reservoir.free_water_heads) at the
-first frame past onset, read off a least-squares line through the heads measured at
-the frames up to it (the per-frame head scatters by a few mm with the reservoirs'
-sloshing). The onset lags the head by the time the heave takes to grow, so the ramp's rate
+time the heave crosses the threshold (interpolated between the two frames that bracket
+it), read off a least-squares line through the heads measured at the frames from 0.3 s
+into the ramp (its start transient: the upstream head settles) up to the first frame past
+onset (the per-frame head scatters by a few mm with the reservoirs' sloshing; all frames
+where fewer than three lie past 0.3 s): :func:`heave_onset_gradient`, the rule of
+benchmarks/piping_sweep.py's series and of upward seepage. The onset lags the head by the time the heave takes to grow, so the ramp's rate
 matters: the default ramp (ramp_plan) runs from 0.9 H_ref at 0.020 m/s. Measured at dx = 5 mm
 with the default pore-pressure gradient ("consistent") and the compensated drift (benchmarks/RESULTS.md
 sessions 14-15): 0.5 mm of heave at +0.0 % (loose) and +12.7 % (dense) of the reference; 0.040-0.048 m/s, the
@@ -309,14 +312,17 @@ def crossing_time(times, values, threshold: float) -> tuple[int, float]:
 
 def heave_onset_gradient(times, gradients, heaves, threshold: float, t_min: float = 0.3
                          ) -> tuple[float, float]:
-    """Onset of heave on a ramp of the gradient: (t_c, i) with t_c the time the heave passes
-    ``threshold`` (:func:`crossing_time`) and i the gradient there, read off a least-squares
-    line (:func:`fitted_head`) through the measured gradients of the frames from ``t_min``
-    to the crossing frame (they scatter frame to frame); (nan, nan) if never crossed."""
+    """Onset of heave on a ramp of the gradient (or of the head difference): (t_c, i) with t_c
+    the time the heave passes ``threshold`` (:func:`crossing_time`) and i the gradient there,
+    read off a least-squares line (:func:`fitted_head`) through the measured gradients of the
+    frames from ``t_min`` to the crossing frame (they scatter frame to frame; all frames up to
+    it where fewer than three lie past t_min); (nan, nan) if never crossed."""
     k, tc = crossing_time(times, heaves, threshold)
-    late = [j for j in range(len(times)) if times[j] >= t_min and j <= k]
-    if k < 0 or not late:
+    if k < 0:
         return math.nan, math.nan
+    late = [j for j in range(k + 1) if times[j] >= t_min]
+    if len(late) < 3:
+        late = list(range(k + 1))
     return tc, fitted_head([times[j] for j in late], [gradients[j] for j in late], tc)
 
 
@@ -463,7 +469,7 @@ def critical_head(scene, device=None, threshold: float | None = None, stop_at_on
         if progress is not None:
             progress(t, hu - hd, heave)
         if math.isnan(h_c) and heave > threshold:
-            onset_t, h_c = t, fitted_head(times, heads, t)
+            onset_t, h_c = heave_onset_gradient(times, heads, heaves, threshold)
             if stop_at_onset:
                 break
     return CriticalHeadResult(times=times, heads=heads, heaves=heaves, threshold=threshold, critical_head=h_c,
