@@ -14,7 +14,7 @@ import warp as wp
 
 import warpsph
 from warpsph.config import PORE_PRESSURE_GRADIENTS, rechecked
-from warpsph.piping import heave_onset_gradient, upward_seepage_onset
+from warpsph.piping import heave_onset_reading, upward_seepage_onset
 from warpsph.solver import InstabilityError
 
 
@@ -69,13 +69,15 @@ def main(argv=None):
             i_c = (sc.soil.specific_gravity - 1.0) / (1.0 + e)
             print(status, flush=True)
         # the library's rule on the series kept by `show`, also for a run stopped by the guard
-        tc, i_heave = heave_onset_gradient(series["t"], series["i"], series["heave"], args.heave)
-        i_across = heave_onset_gradient(series["t"], series["i_across"], series["heave"], args.heave)[1]
+        tc, i_heave, se_heave = heave_onset_reading(series["t"], series["i"], series["heave"], args.heave)
+        _, i_across, se_across = heave_onset_reading(series["t"], series["i_across"], series["heave"], args.heave)
         print(f"e {e}: heave > {args.heave * 1e3:g} mm at t = {tc:.3f} s, "
               f"i = {i_heave:.4g} in the pore water, {i_across:.4g} across the column (fitted; i_c = {i_c:.4g}, "
-              f"errors {i_heave / i_c - 1:+.1%}, {i_across / i_c - 1:+.1%})", flush=True)
+              f"errors {i_heave / i_c - 1:+.1%} +- {se_heave / i_c:.1%}, {i_across / i_c - 1:+.1%} +- "
+              f"{se_across / i_c:.1%}, the line's standard errors)", flush=True)
         rows.append(dict(e=e, dx=args.dx, ramp=args.ramp, pore_shifting=sc.water.resolved(True).pore_shifting, onset=onset, onset_by_heave=i_heave,
-                         across_by_heave=i_across, i_c=i_c, status=status,
+                         across_by_heave=i_across, i_c=i_c, status=status, se_by_heave=se_heave,
+                         se_across_by_heave=se_across,
                          wall_s=time.perf_counter() - t0, series=series))
         if args.out:
             os.makedirs(args.out, exist_ok=True)

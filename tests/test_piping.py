@@ -200,6 +200,27 @@ def test_fitted_head_reads_the_ramp_through_the_scatter():
     assert fitted_head([0.1, 0.2], [0.15, float("nan")], 0.2) == 0.15  # too few points: the last finite one
 
 
+def test_fitted_line_error_is_the_scatter_of_the_reading():
+    """fitted_line's standard error against the readings' own scatter: over 4,000 ramps of 8
+    frames with independent noise (s.d. 2 mm, as the reservoirs' heads scatter), the s.d. of the
+    reading at the crossing time equals sigma sqrt(1/n + (t - mean)^2/Sxx), and the mean of the
+    squared errors equals its square; each within 5 % (the sampling error of 4,000 draws is
+    ~1.1 % in an s.d. and ~2.2 % in a variance). sigma/sqrt(n), without the lever arm of a
+    crossing near the window's end, would be 40 % short here."""
+    from warpsph.piping import fitted_line
+
+    rng = np.random.default_rng(11)
+    t = 0.3 + 0.05 * np.arange(8)
+    tc, sigma = 0.63, 0.002
+    exact = sigma * np.sqrt(1 / t.size + (tc - t.mean()) ** 2 / np.sum((t - t.mean()) ** 2))
+    reads = [fitted_line(t, 0.19 + 0.02 * t + rng.normal(0.0, sigma, t.size), tc) for _ in range(4000)]
+    values, errors = np.array(reads).T
+    assert np.std(values) == pytest.approx(exact, rel=0.05)
+    assert np.mean(errors ** 2) == pytest.approx(exact ** 2, rel=0.05)
+    assert sigma / np.sqrt(t.size) < 0.6 * exact
+    assert np.isnan(fitted_line(t[:3], [0.1, 0.2, 0.3], 0.5)[1])  # three points: no error
+
+
 def test_crossing_time_interpolates_between_frames():
     """The onset time is where the heave line crosses the threshold between the two frames
     that bracket it (a frame-late reading costs up to one frame of ramp: 4 % of i_c at
@@ -251,6 +272,7 @@ def test_critical_head_reads_the_head_at_the_interpolated_crossing(monkeypatch):
     the ramp is at 0.203 m. The former rule (the line through every frame, read at the first
     frame past onset, 0.7 s) is 1 mm higher, and so fails the 0.5 mm bound at the end."""
     from warpsph import piping, reservoir, simulation
+    from warpsph.piping import fitted_line
 
     sc = ramp_scene(warpsph.builtin_scene("sheet-pile-loose"), 0.19, 0.25, 3.0)
     sc.output.frames = 30
@@ -278,6 +300,8 @@ def test_critical_head_reads_the_head_at_the_interpolated_crossing(monkeypatch):
     assert r.critical_head == pytest.approx(np.polyval(np.polyfit(late, [head(t) for t in late], 1), 0.65),
                                             abs=1e-12)
     assert abs(r.critical_head - (0.19 + 0.02 * 0.65)) < 5e-4
+    assert r.critical_head_error == pytest.approx(fitted_line(late, [head(t) for t in late], 0.65)[1])
+    assert "+- " in r.text() and "standard error" in r.text()
 
 
 @pytest.mark.parametrize("kw,match", [(dict(heave_threshold=0.0), "heave_threshold"),

@@ -276,14 +276,17 @@ class CriticalHeadResult:
     onset_time: float
     reference: float  # Terzaghi prism on the Laplace field of the same geometry [m]
     wall_time: float = 0.0
+    critical_head_error: float = math.nan  # standard error of the H reading [m] (fitted_line); nan if unknown
 
     def text(self) -> str:
         if math.isnan(self.critical_head):
             found = (f"no onset: the prism heave stayed below {self.threshold * 1e3:.2g} mm up to "
                      f"H = {max(self.heads):.4g} m")
         else:
-            found = (f"critical head H_c = {self.critical_head:.4g} m (prism heave > {self.threshold * 1e3:.2g} mm "
-                     f"at t = {self.onset_time:.3g} s)")
+            err = (f" +- {self.critical_head_error * 1e3:.2g} mm (the head reading's standard error)"
+                   if math.isfinite(self.critical_head_error) else "")
+            found = (f"critical head H_c = {self.critical_head:.4g} m{err} (prism heave > "
+                     f"{self.threshold * 1e3:.2g} mm at t = {self.onset_time:.3g} s)")
         ratio = self.critical_head / self.reference if self.reference else math.nan
         return (f"{found}\nreference (Terzaghi prism on the Laplace head field of this geometry): "
                 f"H_c = {self.reference:.4g} m; ratio {ratio:.3f}\nwall time {self.wall_time:.1f} s")
@@ -312,18 +315,46 @@ def crossing_time(times, values, threshold: float) -> tuple[int, float]:
 
 def heave_onset_gradient(times, gradients, heaves, threshold: float, t_min: float = 0.3
                          ) -> tuple[float, float]:
+    """(t_c, i) of :func:`heave_onset_reading` (without its standard error)."""
+    tc, value, _ = heave_onset_reading(times, gradients, heaves, threshold, t_min)
+    return tc, value
+
+
+def heave_onset_reading(times, gradients, heaves, threshold: float, t_min: float = 0.3
+                        ) -> tuple[float, float, float]:
     """Onset of heave on a ramp of the gradient (or of the head difference): (t_c, i) with t_c
     the time the heave passes ``threshold`` (:func:`crossing_time`) and i the gradient there,
     read off a least-squares line (:func:`fitted_head`) through the measured gradients of the
     frames from ``t_min`` to the crossing frame (they scatter frame to frame; all frames up to
-    it where fewer than three lie past t_min); (nan, nan) if never crossed."""
+    it where fewer than three lie past t_min); (nan, nan, nan) if never crossed. The third
+    value is the standard error of the line at t_c (:func:`fitted_line`)."""
     k, tc = crossing_time(times, heaves, threshold)
     if k < 0:
-        return math.nan, math.nan
+        return math.nan, math.nan, math.nan
     late = [j for j in range(k + 1) if times[j] >= t_min]
     if len(late) < 3:
         late = list(range(k + 1))
-    return tc, fitted_head([times[j] for j in late], [gradients[j] for j in late], tc)
+    return (tc, *fitted_line([times[j] for j in late], [gradients[j] for j in late], tc))
+
+
+def fitted_line(times, values, t: float) -> tuple[float, float]:
+    """(value, standard error) at time t of the least-squares line through the finite (time,
+    value) pairs (:func:`fitted_head`). The error is the residuals' s = sqrt(sum r^2/(n - 2))
+    times sqrt(1/n + (t - mean t)^2 / sum (t_j - mean t)^2), the textbook standard error of a
+    regression line's mean at t: it counts the frame-to-frame scatter as independent, so where
+    the scatter is correlated over frames (the reservoirs' slow sloshing) it is a lower bound.
+    nan with fewer than four pairs (two residual degrees of freedom)."""
+    tt, vv = np.asarray(times, float), np.asarray(values, float)
+    ok = np.isfinite(vv)
+    value = fitted_head(tt, vv, t)
+    n = int(ok.sum())
+    if n < 4:
+        return value, math.nan
+    tt, vv = tt[ok], vv[ok]
+    slope, icpt = np.polyfit(tt, vv, 1)
+    s = math.sqrt(float(np.sum((vv - (slope * tt + icpt)) ** 2)) / (n - 2))
+    sxx = float(np.sum((tt - tt.mean()) ** 2))
+    return value, s * math.sqrt(1.0 / n + (t - tt.mean()) ** 2 / sxx)
 
 
 def fitted_head(times, heads, t: float) -> float:
@@ -455,7 +486,7 @@ def critical_head(scene, device=None, threshold: float | None = None, stop_at_on
     t0 = _time.perf_counter()
     sim = Simulation(scene, device, graph=graph)
     times, heads, heaves = [], [], []
-    onset_t, h_c = math.nan, math.nan
+    onset_t, h_c, h_err = math.nan, math.nan, math.nan
     n = scene.output.frames
     for k in range(1, n + 1):
         t = scene.solver.t_end * k / n
@@ -469,12 +500,12 @@ def critical_head(scene, device=None, threshold: float | None = None, stop_at_on
         if progress is not None:
             progress(t, hu - hd, heave)
         if math.isnan(h_c) and heave > threshold:
-            onset_t, h_c = heave_onset_gradient(times, heads, heaves, threshold)
+            onset_t, h_c, h_err = heave_onset_reading(times, heads, heaves, threshold)
             if stop_at_onset:
                 break
     return CriticalHeadResult(times=times, heads=heads, heaves=heaves, threshold=threshold, critical_head=h_c,
                               onset_time=onset_t, reference=reference_or_nan(scene),
-                              wall_time=_time.perf_counter() - t0)
+                              wall_time=_time.perf_counter() - t0, critical_head_error=h_err)
 
 
 def compare_piping(out_dir: str, device=None, t_end: float | None = None, progress: bool = True,
