@@ -14,11 +14,13 @@ it), read off a least-squares line through the heads measured at the frames from
 into the ramp (its start transient: the upstream head settles) up to the first frame past
 onset (the per-frame head scatters by a few mm with the reservoirs' sloshing; all frames
 where fewer than three lie past 0.3 s): :func:`heave_onset_gradient`, the rule of
-benchmarks/piping_sweep.py's series and of upward seepage. The onset lags the head by the time the heave takes to grow, so the ramp's rate
-matters: the default ramp (ramp_plan) runs from 0.9 H_ref at 0.020 m/s. Measured at dx = 5 mm
-with the default pore-pressure gradient ("consistent") and the compensated drift (benchmarks/RESULTS.md
-sessions 14-15): 0.5 mm of heave at +0.0 % (loose) and +12.7 % (dense) of the reference; 0.040-0.048 m/s, the
-former 4 s default, put the dense onset at +16.5 % (session 8, "difference" gradient).
+benchmarks/piping_sweep.py's series and of upward seepage; the reading's standard error
+comes with it (:func:`heave_onset_reading`). The onset lags the head by the time the heave
+takes to grow, so the ramp's rate matters: the default ramp (ramp_plan) runs from 0.9 H_ref
+at 0.020 m/s. Measured at dx = 5 mm with the default forms (benchmarks/RESULTS.md session
+24): 0.5 mm of heave at -1.3 +- 0.4 % (loose) and +13.8 +- 0.3 % (dense) of the reference;
+0.040-0.048 m/s, the former 4 s default, put the dense onset at +16.5 % (session 7,
+"difference" gradient).
 """
 
 from __future__ import annotations
