@@ -205,8 +205,10 @@ def test_fitted_line_error_is_the_scatter_of_the_reading():
     frames with independent noise (s.d. 2 mm, as the reservoirs' heads scatter), the s.d. of the
     reading at the crossing time equals sigma sqrt(1/n + (t - mean)^2/Sxx), and the mean of the
     squared errors equals its square; each within 5 % (the sampling error of 4,000 draws is
-    ~1.1 % in an s.d. and ~2.2 % in a variance). sigma/sqrt(n), without the lever arm of a
-    crossing near the window's end, would be 40 % short here."""
+    ~1.1 % in the s.d. of the values; ~0.9 % in the mean of s^2, an average of 4,000 chi-square
+    variables with 6 degrees of freedom). Without the lever arm of a crossing near the window's
+    end the error would be 41 % short here (mean e^2 0.35 x), with n - 1 or n for n - 2 in s
+    14 or 25 % short (in e^2). A non-finite value is left out of the line and the count."""
     from warpsph.piping import fitted_line
 
     rng = np.random.default_rng(11)
@@ -217,7 +219,9 @@ def test_fitted_line_error_is_the_scatter_of_the_reading():
     values, errors = np.array(reads).T
     assert np.std(values) == pytest.approx(exact, rel=0.05)
     assert np.mean(errors ** 2) == pytest.approx(exact ** 2, rel=0.05)
-    assert sigma / np.sqrt(t.size) < 0.6 * exact
+    v = 0.19 + 0.02 * t + rng.normal(0.0, sigma, t.size)
+    with_nan = fitted_line(np.append(t, 0.7), np.append(v, np.nan), tc)
+    assert with_nan == pytest.approx(fitted_line(t, v, tc), abs=1e-15)
     assert np.isnan(fitted_line(t[:3], [0.1, 0.2, 0.3], 0.5)[1])  # three points: no error
 
 
@@ -254,23 +258,36 @@ def test_heave_onset_gradient_reads_the_line_at_the_crossing():
 
 
 def test_heave_onset_gradient_uses_every_frame_when_the_onset_is_early():
-    """An onset within 0.3 s of the ramp's start leaves fewer than three frames past t_min:
-    the line then goes through every frame up to the crossing (before, the reading was nan)."""
+    """An onset within 0.3 s of the ramp's start leaves fewer than four frames past t_min: the
+    line then goes through every frame up to the crossing frame, and no later one. (Before, the
+    frames past t_min alone: here the one at 0.3 s, read as its own value, 0.235.) Non-finite
+    gradients don't count towards the four."""
     from warpsph.piping import heave_onset_gradient
 
-    t = [0.1, 0.2, 0.3, 0.4]
-    tc, h = heave_onset_gradient(t, [0.20, 0.21, 0.22, 0.23], [0.0, 0.0, 1e-3, 2e-3], 5e-4)
-    assert tc == pytest.approx(0.25) and h == pytest.approx(0.215)
+    t = [0.1, 0.15, 0.2, 0.25, 0.3, 0.35]
+    i = [0.20, 0.22, 0.21, 0.235, 0.235, 9.0]  # the frame past the crossing must not enter
+    tc, h = heave_onset_gradient(t, i, [0.0, 0.0, 0.0, 0.0, 1e-3, 2e-3], 5e-4)
+    assert tc == pytest.approx(0.275)
+    assert h == pytest.approx(np.polyval(np.polyfit(t[:5], i[:5], 1), 0.275), abs=1e-12)
+    # four frames from 0.3 s to the crossing frame (0.6 s), one of them nan: all frames again
+    t2 = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7]
+    i2 = [0.20, 0.21, 0.22, float("nan"), 0.24, 0.26, 0.25]
+    heave = [0.0] * 5 + [1e-3, 2e-3]
+    ok = [k for k in range(6) if np.isfinite(i2[k])]
+    expected = np.polyval(np.polyfit([t2[k] for k in ok], [i2[k] for k in ok], 1), 0.55)
+    assert heave_onset_gradient(t2, i2, heave, 5e-4)[1] == pytest.approx(expected, abs=1e-12)
 
 
 def test_critical_head_reads_the_head_at_the_interpolated_crossing(monkeypatch):
     """warpsph critical-head reads H by the rule of the benchmarks' ramp series
     (heave_onset_gradient): at the time the prism's heave crosses the threshold, interpolated
     between frames, on the line through the heads of the frames from 0.3 s. A scripted run
-    (frames every 0.1 s; H = 0.19 + 0.02 t with a +-2 mm scatter alternating frame to frame; the
-    heave 1 mm/s from 0.15 s): 0.5 mm at t = 0.65 s, between the frames at 0.6 and 0.7 s, where
-    the ramp is at 0.203 m. The former rule (the line through every frame, read at the first
-    frame past onset, 0.7 s) is 1 mm higher, and so fails the 0.5 mm bound at the end."""
+    (frames every 0.1 s; H = 0.19 + 0.02 t with a +-2 mm scatter alternating frame to frame, and
+    5 mm low before 0.25 s, as the upstream head lags at a ramp's start; the heave 1 mm/s from
+    0.15 s): 0.5 mm at t = 0.65 s, between the frames at 0.6 and 0.7 s. The former rule (the line
+    through every frame, read at the first frame past onset, 0.7 s) and the line through every
+    frame at 0.65 s read more than 0.5 mm away from it, so the exact comparison tells the rules
+    apart."""
     from warpsph import piping, reservoir, simulation
     from warpsph.piping import fitted_line
 
@@ -288,7 +305,7 @@ def test_critical_head_reads_the_head_at_the_interpolated_crossing(monkeypatch):
             return self.t
 
     def head(t):
-        return 0.19 + 0.02 * t + (0.002 if round(t / 0.1) % 2 else -0.002)
+        return 0.19 + 0.02 * t + (0.002 if round(t / 0.1) % 2 else -0.002) - (0.005 if t < 0.25 else 0.0)
 
     monkeypatch.setattr(simulation, "Simulation", Scripted)
     monkeypatch.setattr(reservoir, "free_water_heads", lambda t, *a, **k: (head(t), 0.0))
@@ -299,7 +316,10 @@ def test_critical_head_reads_the_head_at_the_interpolated_crossing(monkeypatch):
     late = [0.3, 0.4, 0.5, 0.6, 0.7]
     assert r.critical_head == pytest.approx(np.polyval(np.polyfit(late, [head(t) for t in late], 1), 0.65),
                                             abs=1e-12)
-    assert abs(r.critical_head - (0.19 + 0.02 * 0.65)) < 5e-4
+    every = [0.1 * k for k in range(1, 8)]
+    for t_read in (0.7, 0.65):  # the other rules differ from it by far more than round-off
+        other = np.polyval(np.polyfit(every, [head(t) for t in every], 1), t_read)
+        assert abs(other - r.critical_head) > 5e-4
     assert r.critical_head_error == pytest.approx(fitted_line(late, [head(t) for t in late], 0.65)[1])
     assert "+- " in r.text() and "standard error" in r.text()
 

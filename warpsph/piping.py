@@ -13,7 +13,7 @@ time the heave crosses the threshold (interpolated between the two frames that b
 it), read off a least-squares line through the heads measured at the frames from 0.3 s
 into the ramp (its start transient: the upstream head settles) up to the first frame past
 onset (the per-frame head scatters by a few mm with the reservoirs' sloshing; all frames
-where fewer than three lie past 0.3 s): :func:`heave_onset_gradient`, the rule of
+where fewer than four lie past 0.3 s): :func:`heave_onset_gradient`, the rule of
 benchmarks/piping_sweep.py's series and of upward seepage; the reading's standard error
 comes with it (:func:`heave_onset_reading`). The onset lags the head by the time the heave
 takes to grow, so the ramp's rate matters: the default ramp (ramp_plan) runs from 0.9 H_ref
@@ -328,13 +328,13 @@ def heave_onset_reading(times, gradients, heaves, threshold: float, t_min: float
     the time the heave passes ``threshold`` (:func:`crossing_time`) and i the gradient there,
     read off a least-squares line (:func:`fitted_head`) through the measured gradients of the
     frames from ``t_min`` to the crossing frame (they scatter frame to frame; all frames up to
-    it where fewer than three lie past t_min); (nan, nan, nan) if never crossed. The third
+    it where fewer than four finite values lie past t_min); (nan, nan, nan) if never crossed. The third
     value is the standard error of the line at t_c (:func:`fitted_line`)."""
     k, tc = crossing_time(times, heaves, threshold)
     if k < 0:
         return math.nan, math.nan, math.nan
-    late = [j for j in range(k + 1) if times[j] >= t_min]
-    if len(late) < 3:
+    late = [j for j in range(k + 1) if times[j] >= t_min and math.isfinite(gradients[j])]
+    if len(late) < 4:  # a line with an error needs four finite values
         late = list(range(k + 1))
     return (tc, *fitted_line([times[j] for j in late], [gradients[j] for j in late], tc))
 
@@ -608,7 +608,8 @@ def upward_seepage_onset(scene, device=None, progress=None, heave_threshold=None
     1-4 dx below the screen under the column and above the column's top (the quantity of the force balance
     gamma_w Delta h = gamma' L that defines i_c, and what a laboratory's manometers read). It
     scatters frame to frame (~0.1 at dx 5 mm), so the heave onset reads i off a line through
-    the gradients of the frames from 0.3 s to the crossing, at the crossing time interpolated
+    the gradients of the frames from 0.3 s (all frames where fewer than four lie past it) to the
+    crossing, at the crossing time interpolated
     between frames (:func:`heave_onset_gradient`). The
     run stops once the heave passes ``stop_factor`` x the threshold (or at the scene's end);
     the stress criterion is reported if it was met by then (nan otherwise)."""
