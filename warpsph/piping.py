@@ -324,12 +324,12 @@ def heave_onset_gradient(times, gradients, heaves, threshold: float, t_min: floa
 
 def heave_onset_reading(times, gradients, heaves, threshold: float, t_min: float = 0.3
                         ) -> tuple[float, float, float]:
-    """Onset of heave on a ramp of the gradient (or of the head difference): (t_c, i) with t_c
-    the time the heave passes ``threshold`` (:func:`crossing_time`) and i the gradient there,
-    read off a least-squares line (:func:`fitted_head`) through the measured gradients of the
+    """Onset of heave on a ramp of the gradient (or of the head difference): (t_c, i, se) with
+    t_c the time the heave passes ``threshold`` (:func:`crossing_time`) and i the gradient there,
+    read off a least-squares line (:func:`fitted_line`) through the measured gradients of the
     frames from ``t_min`` to the crossing frame (they scatter frame to frame; all frames up to
-    it where fewer than four finite values lie past t_min); (nan, nan, nan) if never crossed. The third
-    value is the standard error of the line at t_c (:func:`fitted_line`)."""
+    it where fewer than four finite values lie past t_min); (nan, nan, nan) if never crossed. se
+    is the standard error of the line at t_c."""
     k, tc = crossing_time(times, heaves, threshold)
     if k < 0:
         return math.nan, math.nan, math.nan
@@ -345,15 +345,17 @@ def fitted_line(times, values, t: float) -> tuple[float, float]:
     times sqrt(1/n + (t - mean t)^2 / sum (t_j - mean t)^2), the textbook standard error of a
     regression line's mean at t: it counts the frame-to-frame scatter as independent, so where
     the scatter is correlated over frames (the reservoirs' slow sloshing) it is a lower bound.
-    nan with fewer than four pairs (two residual degrees of freedom)."""
+    nan with fewer than four pairs (two residual degrees of freedom); the value as fitted_head's."""
     tt, vv = np.asarray(times, float), np.asarray(values, float)
     ok = np.isfinite(vv)
-    value = fitted_head(tt, vv, t)
     n = int(ok.sum())
-    if n < 4:
-        return value, math.nan
+    if n < 3:
+        return (float(vv[ok][-1]) if n else math.nan), math.nan
     tt, vv = tt[ok], vv[ok]
     slope, icpt = np.polyfit(tt, vv, 1)
+    value = float(slope * t + icpt)
+    if n < 4:
+        return value, math.nan
     s = math.sqrt(float(np.sum((vv - (slope * tt + icpt)) ** 2)) / (n - 2))
     sxx = float(np.sum((tt - tt.mean()) ** 2))
     return value, s * math.sqrt(1.0 / n + (t - tt.mean()) ** 2 / sxx)
@@ -362,13 +364,9 @@ def fitted_line(times, values, t: float) -> tuple[float, float]:
 def fitted_head(times, heads, t: float) -> float:
     """The value at time t of a least-squares line through the finite (time, value) pairs
     measured so far — here the head difference H [m] along a ramp (also used for the measured
-    gradient of benchmarks/upward_seepage.py); the last finite value where fewer than three."""
-    tt, hh = np.asarray(times, float), np.asarray(heads, float)
-    ok = np.isfinite(hh)
-    if ok.sum() < 3:
-        return float(hh[ok][-1]) if ok.any() else math.nan
-    slope, icpt = np.polyfit(tt[ok], hh[ok], 1)
-    return float(slope * t + icpt)
+    gradient of benchmarks/upward_seepage.py); the last finite value where fewer than three
+    (:func:`fitted_line` without its error)."""
+    return fitted_line(times, heads, t)[0]
 
 
 def max_ramp_head(scene, h_start: float) -> float:
