@@ -152,7 +152,7 @@ def measure(n_fluid, device, steps, repeat, case="water", graph=True):
                        f"coupling_{nm}": lambda c=cpl: c.forces(st, st.dt)})
     res = {"particles": n, "walls": nw, "dx": sc.solver.dx, "build_s": t_build, "step_ms": step * 1e3,
            "particle_steps_per_s": n / step, "ns_per_particle_step": step / n * 1e9, "passes_ns_per_particle": {}}
-    zero = wp.zeros(1, dtype=wp.float32, device=device)
+    zero = wp.zeros(1, dtype=st.dt.dtype, device=device)  # float64 in the float64 build
     saved = st.dt
     st.dt = zero  # passes timed at dt = 0 so the state does not drift while they repeat
     for name, fn in passes.items():

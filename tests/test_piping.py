@@ -48,6 +48,23 @@ def test_ramp_scene_sets_levels_and_checks_range():
         PileGeometry.from_scene(warpsph.builtin_scene("submerged-soil"))
 
 
+@pytest.mark.parametrize("scene", ["sheet-pile-loose", "sheet-pile-dense", "sheet-pile-air"])
+@pytest.mark.parametrize("dx", [0.005, 0.0025, 0.00125, 0.000625])
+def test_ramp_scene_at_finer_dx(scene, dx):
+    """At any --dx the upstream block (x-midpoint in reservoir.upstream) is the one raised: its top is
+    level + h_start, the downstream block's is the level (at dx 1.25 mm the upstream block, which ends
+    at the pile face 0.2 m, lay 1.25 mm past the range's end + dx and no block was found)."""
+    sc = warpsph.builtin_scene(scene)
+    sc.solver.dx = dx
+    r = ramp_scene(sc, 0.19, 0.25, 3.0)
+    water = [b for b in r.block if b.layer == "water"]
+    up = [b for b in water if b.hi[0] <= 0.2 + 1e-12]
+    down = [b for b in water if b.lo[0] >= 0.2 - 1e-12]
+    assert len(up) == 1 and len(down) == 1
+    assert up[0].hi[1] == pytest.approx(r.reservoir.level + 0.19)
+    assert down[0].hi[1] == pytest.approx(sc.reservoir.level)
+
+
 def test_piping_command_writes_table_and_figures(tmp_path, capsys):
     """The main job end to end at a few steps (the physics runs are in benchmarks/)."""
     assert cli.main(["piping", "--out", str(tmp_path), "--t-end", "0.002", "--quiet"]) == 0
