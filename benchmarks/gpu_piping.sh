@@ -156,3 +156,7 @@ case ${1:-sweep} in
     rm -f "$OUT"/piping/*/*.xmf "$OUT"/piping/*/*.ckpt.h5
     find "$OUT/piping" -name '*.h5' -size +40M -delete ;;
 esac
+# the device's reply keeps at most 8 files: pack the rest into one archive
+if [ "$(find "$OUT" -type f | wc -l)" -gt 8 ]; then
+  (cd "$OUT" && tar czf ../gpu_out.tgz . && find . -mindepth 1 -delete && mv ../gpu_out.tgz .)
+fi

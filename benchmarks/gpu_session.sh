@@ -59,3 +59,7 @@ for what in ${@:-tests throughput validation}; do
       done ;;
   esac
 done
+# the device's reply keeps at most 8 files: pack the rest into one archive (session 25 lost five JSON files)
+if [ "$(find "$OUT" -type f | wc -l)" -gt 8 ]; then
+  (cd "$OUT" && tar czf ../gpu_out.tgz . && find . -mindepth 1 -delete && mv ../gpu_out.tgz .)
+fi
