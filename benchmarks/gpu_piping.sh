@@ -12,6 +12,8 @@
 #                                                   # (rigid, dx 5 and 2.5 mm), then the loose sand held at H = 0.22 m
 #   OUT=... bash benchmarks/gpu_piping.sh air       # three phases: critical head with air by ramp against the saturated
 #                                                   # sand, holds at 2.5 mm, air-escape at dx 5 / 2.5 mm, upward 2.5 mm
+#   OUT=... bash benchmarks/gpu_piping.sh ensemble  # the dense 0.020 m/s ramp at dx 5 mm: seven members (jitter 1e-4 dx)
+#   OUT=... bash benchmarks/gpu_piping.sh fine-ramps # both 0.020 m/s ramps at dx 1.25 mm, side by side
 set -uo pipefail
 export PYTHONPATH=$HOME/warp-site:$PWD PYTHONUNBUFFERED=1 WARP_CACHE_PATH=$HOME/wc
 OUT=${OUT:-/tmp/out}; mkdir -p "$OUT/sweep"
@@ -155,6 +157,29 @@ case ${1:-sweep} in
     echo "piping wall $(( $(date +%s) - t0 )) s"
     rm -f "$OUT"/piping/*/*.xmf "$OUT"/piping/*/*.ckpt.h5
     find "$OUT/piping" -name '*.h5' -size +40M -delete ;;
+  ensemble)
+    # the dense onset's spread (session 24: +10.7 / +13.8 / > +12.5 % from rounding-level changes): the 0.020 m/s ramp
+    # at dx 5 mm unjittered and six members whose soil starts moved by 1e-4 dx (Simulation.jitter, seeds 1-6), side by
+    # side; read each with piping.heave_onset_reading afterwards. G=--graph with warp >= 1.20 (checked in session 8)
+    G=${RAMPGRAPH:-}
+    s() { local name=$1; shift; timeout "$T" python3 benchmarks/piping_sweep.py "$@" $G --json "$OUT/sweep/$name.json" > "$OUT/sweep/$name.txt" 2>&1 & }
+    python3 benchmarks/piping_sweep.py hold sheet-pile-dense --t-end 0.002 --frames 1 $G --json "$OUT/sweep/warm.json" > "$OUT/sweep/warm.txt" 2>&1
+    r="ramp sheet-pile-dense --dx 0.005 --ramp-time 4 --h-start 0.22 --h-end 0.30 --frames 80 --stop 0.0006"
+    s dense_j0 $r
+    for seed in 1 2 3 4 5 6; do s dense_j$seed $r --jitter 1e-4 --seed $seed; done
+    wait
+    for f in "$OUT"/sweep/*.txt; do echo "$(basename "$f"): $(tail -n 1 "$f")"; done
+    tar czf "$OUT/ensemble.tgz" -C "$OUT" sweep && rm -rf "$OUT/sweep" ;;
+  fine-ramps)
+    # the critical heads by the 0.020 m/s ramps at dx 1.25 mm (1.3e5 particles; session 25 had them at 2.5 mm:
+    # loose -0.95 %, dense +9.2 %), both side by side; G=--graph with warp >= 1.20
+    G=${RAMPGRAPH:-}
+    s() { local name=$1; shift; timeout "$T" python3 benchmarks/piping_sweep.py "$@" $G --json "$OUT/sweep/$name.json" > "$OUT/sweep/$name.txt" 2>&1 & }
+    s ramp_1p25mm_loose ramp sheet-pile-loose --dx 0.00125 --ramp-time 3 --h-start 0.19 --h-end 0.25 --frames 60 --stop 0.0006
+    s ramp_1p25mm_dense ramp sheet-pile-dense --dx 0.00125 --ramp-time 4 --h-start 0.22 --h-end 0.30 --frames 80 --stop 0.0006
+    wait
+    for f in "$OUT"/sweep/*.txt; do echo "$(basename "$f"): $(tail -n 1 "$f")"; done
+    tar czf "$OUT/fine_ramps.tgz" -C "$OUT" sweep && rm -rf "$OUT/sweep" ;;
 esac
 # the device's reply keeps at most 8 files: pack the rest into one archive
 if [ "$(find "$OUT" -type f | wc -l)" -gt 8 ]; then

@@ -56,6 +56,10 @@ def main(argv=None):
     ap.add_argument("--pore-shifting", type=float, default=None, help="water.pore_shifting A (default: the scene's; unset: 2 with soil)")
     ap.add_argument("--graph", action="store_true", help="capture the step as a CUDA graph (warp >= 1.20)")
     ap.add_argument("--direct", action="store_true", help="launch every kernel directly (no graph)")
+    ap.add_argument("--jitter", type=float, default=0.0,
+                    help="move each soil particle by a uniform offset in [-J dx, J dx] per axis at the start "
+                         "(Simulation.jitter; an ensemble member, e.g. 1e-4)")
+    ap.add_argument("--seed", type=int, default=0, help="the jitter's seed")
     ap.add_argument("--json", required=True)
     args = ap.parse_args(argv)
     wp.config.log_level = wp.LOG_WARNING
@@ -90,9 +94,11 @@ def main(argv=None):
     geom = PileGeometry.from_scene(sc)
     t0 = time.perf_counter()
     sim = Simulation(sc, args.device, graph=True if args.graph else False if args.direct else None)
+    if args.jitter:
+        sim.jitter("soil", args.jitter * dx, seed=args.seed)
     n_part = sum(len(v["position"]) for v in sim.frame().layers.values())
     rec = dict(mode=args.mode, scene=args.scene, former_forms=args.former_forms, gradient=args.gradient, pore_shifting=sim.model.layers['water'].material.pore_shifting, dx=dx, permeability=sc.soil.permeability, reference=ref,
-               particles=n_part, device=args.device,
+               particles=n_part, device=args.device, jitter=args.jitter, seed=args.seed,
                gpu=wp.get_device(args.device).name, ramp_time=ramp_time,
                t=[], H=[], H_surface=[], heave=[], dmax=[], dmax_at=[], base_stress=[], base_head=[], moved=[], wall=[], steps=[])
     for k in range(1, args.frames + 1):

@@ -356,6 +356,30 @@ class Simulation:
             self.solver.check(self.state)
         raise exc
 
+    def jitter(self, layer: str, amplitude: float, seed: int = 0) -> None:
+        """Move every particle of ``layer`` by an independent uniform offset in [-amplitude, amplitude]
+        [m] along each of the scene's axes (x, y in 2-D), before the first step: one member of an
+        ensemble of runs that differ only by that offset (e.g. amplitude 1e-4 dx, far below the
+        particle spacing, to measure how sensitive a creeping onset is to rounding-level changes).
+        The start positions that displacements are measured from move with the particles, so the
+        displacement starts at zero. Reproducible: ``seed`` fixes the offsets of a given layer."""
+        if self.state.step > 0:
+            raise ConfigError(f"jitter: the run is at step {self.state.step}; jitter only before the first step")
+        if layer not in self.state.layers:
+            raise ConfigError(f"jitter: layer {layer!r} is not in this scene (layers: {sorted(self.state.layers)})")
+        if not (math.isfinite(amplitude) and 0.0 <= amplitude < 0.5 * self.scene.solver.dx):
+            raise ConfigError(f"jitter: amplitude = {amplitude}: must be >= 0 and < dx/2 = "
+                              f"{0.5 * self.scene.solver.dx:g} [m]")
+        ls = self.state.layers[layer]
+        ids = ls.particle_id.numpy()
+        rng = np.random.default_rng(seed)
+        off = np.zeros((len(ids), 3))
+        off[np.argsort(ids), :self.model.dim] = rng.uniform(-amplitude, amplitude, (len(ids), self.model.dim))
+        x = ls.particle_position.numpy().astype(np.float64) + off  # offsets by particle id, not storage order
+        ls.particle_position.assign(x.astype(ls.particle_position.numpy().dtype))
+        if ls.particle_initial_position is not None:
+            ls.particle_initial_position.assign(ls.particle_position.numpy())
+
     # ---- output -----------------------------------------------------------------
 
     def layer_masses(self) -> dict[str, float]:
