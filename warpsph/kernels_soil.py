@@ -220,161 +220,176 @@ def soil_wall_ghosts(
     ghost_rho[w] = rg
 
 
-@wp.kernel
-def soil_momentum(
-    space: Space,
-    plates: Plates,
-    soil: SoilParams,
-    grid: wp.uint64,
-    walls: Walls,
-    damping_on: wp.array(dtype=float),
-    x: wp.array(dtype=wp.vec3),
-    v: wp.array(dtype=wp.vec3),
-    rho: wp.array(dtype=float),
-    h: wp.array(dtype=float),
-    sigma: wp.array(dtype=wp.mat33),
-    art: wp.array(dtype=wp.mat33),
-    gx: wp.array(dtype=wp.mat33),
-    gy: wp.array(dtype=wp.mat33),
-    gz: wp.array(dtype=wp.mat33),
-    acc_out: wp.array(dtype=wp.vec3),
-    sigma_diff_out: wp.array(dtype=wp.mat33),
-    gx_out: wp.array(dtype=wp.mat33),
-    gy_out: wp.array(dtype=wp.mat33),
-    gz_out: wp.array(dtype=wp.mat33),
-):
-    """Momentum of soil (paper eq. 6, tension-positive):
+def make_soil_momentum(dim3: bool):
+    """soil_momentum specialised at compile time: dim3 = False drops the z parts of the stress
+    diffusion's gradient correction (G2, gz), zero in 2-D, from the code, so the 2-D kernel spills fewer
+    registers on a GPU (sm_90: 32 against 200 bytes); the arithmetic of what remains is unchanged."""
 
-      dv_a/dt = sum_b m_b (sigma_a/rho_a^2 + sigma_b/rho_b^2 - Pi_ab I + f_ab^n (R_a + R_b)) grad_a W_ab
-                + g - c_d v_a
+    @wp.kernel(name="soil_momentum_3d" if dim3 else "soil_momentum")
+    def _soil_momentum(
+        space: Space,
+        plates: Plates,
+        soil: SoilParams,
+        grid: wp.uint64,
+        walls: Walls,
+        damping_on: wp.array(dtype=float),
+        x: wp.array(dtype=wp.vec3),
+        v: wp.array(dtype=wp.vec3),
+        rho: wp.array(dtype=float),
+        h: wp.array(dtype=float),
+        sigma: wp.array(dtype=wp.mat33),
+        art: wp.array(dtype=wp.mat33),
+        gx: wp.array(dtype=wp.mat33),
+        gy: wp.array(dtype=wp.mat33),
+        gz: wp.array(dtype=wp.mat33),
+        acc_out: wp.array(dtype=wp.vec3),
+        sigma_diff_out: wp.array(dtype=wp.mat33),
+        gx_out: wp.array(dtype=wp.mat33),
+        gy_out: wp.array(dtype=wp.mat33),
+        gz_out: wp.array(dtype=wp.mat33),
+    ):
+        """Momentum of soil (paper eq. 6, tension-positive):
 
-    Pi_ab: Monaghan artificial viscosity (as for water, with the p-wave speed);
-    f_ab = W_ab / W(dx, h) and R the artificial stress (Monaghan 2000; Gray,
-    Monaghan & Swift 2001); c_d = xi sqrt(E/(rho h^2)) the local damping of the
-    geostatic stage (Bui & Fukagawa 2013), on while damping_on[0] = 1. Wall
-    neighbours carry the ghost stress, density and velocity (m_w = rho_w V_w).
+          dv_a/dt = sum_b m_b (sigma_a/rho_a^2 + sigma_b/rho_b^2 - Pi_ab I + f_ab^n (R_a + R_b)) grad_a W_ab
+                    + g - c_d v_a
 
-    Stress diffusion (optional, zeta > 0), the delta-SPH operator of Antuono et
-    al. (2010) applied to the stress, with the geostatic difference removed as
-    Fourtakas et al. (2019) do for density:
+        Pi_ab: Monaghan artificial viscosity (as for water, with the p-wave speed);
+        f_ab = W_ab / W(dx, h) and R the artificial stress (Monaghan 2000; Gray,
+        Monaghan & Swift 2001); c_d = xi sqrt(E/(rho h^2)) the local damping of the
+        geostatic stage (Bui & Fukagawa 2013), on while damping_on[0] = 1. Wall
+        neighbours carry the ghost stress, density and velocity (m_w = rho_w V_w).
 
-      D_sigma,a = zeta h_ab c0 sum_b 2 [dtau_ab - (G_a + G_b).x_ab / 2] x_ab.grad W/(r^2 + eta^2) V_b,
-      dtau_ab = (sigma_a - sigma_b) + rho_a (g.x_ab) K,   K = P + K0 (I - P),
-      G_a = L_a^-1 sum_b V_b (-dtau_ab) grad_a W_ab,  L_a = -sum_b V_b x_ab (x) grad_a W_ab
+        Stress diffusion (optional, zeta > 0), the delta-SPH operator of Antuono et
+        al. (2010) applied to the stress, with the geostatic difference removed as
+        Fourtakas et al. (2019) do for density:
 
-    (G: renormalised gradient of sigma - sigma_geostatic, written to g*_out and read,
-    one step later, from g*). The bracket vanishes for a geostatic field and, with
-    the gradient term, for any linear or quadratic stress field, so the operator
-    is of order h^3 grad^4 on smooth fields: it leaves the (non-geostatic)
-    equilibrium of a seepage problem alone, where the first-order form of Molteni &
-    Colagrossi (2009), zeta h c0 lap(sigma), relaxes it and the soil creeps
-    (measured: docs/THEORY.md section 8). It still damps the odd-even
-    (checkerboard) stress mode in full, whose SPH gradient is zero. Written here,
-    where neighbour stresses are read, and applied in the next rates pass. Wall
-    ghosts take part (their stress continues the field); where the support is
-    truncated (Shepard sum < 0.95, a free surface) the term is left out: there the
-    one-sided sum acts as a first derivative and drifts the lateral stress, which no
-    force restores. Near a pile tip it made the soil creep (~2 mm/s): the piping scenes
-    set zeta = 0 (benchmarks/RESULTS.md, 2026-12-15).
-    """
-    tid = wp.tid()
-    i = wp.hash_grid_point_id(grid, tid)
-    xi = x[i]
-    vi = v[i]
-    rhoi = rho[i]
-    hi = h[i]
-    si = sigma[i] * (1.0 / (rhoi * rhoi))
-    ri = art[i]
-    m = soil.mass
-    use_art = soil.art_eps > 0.0
-    a = wp.vec3(0.0)
-    sd = wp.mat33(0.0)
-    shep = (m / rhoi) * kernel_w(space, 0.0, hi)  # the particle's own share
-    zeta = soil.diffusion * soil.c0
-    sig_a = sigma[i]
-    G0 = wp.mat33(0.0)
-    G1 = wp.mat33(0.0)
-    G2 = wp.mat33(0.0)
-    Lm = wp.mat33(0.0)
-    for img in range(space.image_count):
-        shift = image_shift(space, xi, img)
-        if not image_valid(shift):
-            continue
-        q = xi + shift
-        for j in wp.hash_grid_query(grid, q, space.radius):
-            d = q - x[j]
-            r2 = wp.dot(d, d)
-            hab = 0.5 * (hi + h[j])
-            if not pair_in_reach(plates, q, x[j], r2, hab):
+          D_sigma,a = zeta h_ab c0 sum_b 2 [dtau_ab - (G_a + G_b).x_ab / 2] x_ab.grad W/(r^2 + eta^2) V_b,
+          dtau_ab = (sigma_a - sigma_b) + rho_a (g.x_ab) K,   K = P + K0 (I - P),
+          G_a = L_a^-1 sum_b V_b (-dtau_ab) grad_a W_ab,  L_a = -sum_b V_b x_ab (x) grad_a W_ab
+
+        (G: renormalised gradient of sigma - sigma_geostatic, written to g*_out and read,
+        one step later, from g*). The bracket vanishes for a geostatic field and, with
+        the gradient term, for any linear or quadratic stress field, so the operator
+        is of order h^3 grad^4 on smooth fields: it leaves the (non-geostatic)
+        equilibrium of a seepage problem alone, where the first-order form of Molteni &
+        Colagrossi (2009), zeta h c0 lap(sigma), relaxes it and the soil creeps
+        (measured: docs/THEORY.md section 8). It still damps the odd-even
+        (checkerboard) stress mode in full, whose SPH gradient is zero. Written here,
+        where neighbour stresses are read, and applied in the next rates pass. Wall
+        ghosts take part (their stress continues the field); where the support is
+        truncated (Shepard sum < 0.95, a free surface) the term is left out: there the
+        one-sided sum acts as a first derivative and drifts the lateral stress, which no
+        force restores. Near a pile tip it made the soil creep (~2 mm/s): the piping scenes
+        set zeta = 0 (benchmarks/RESULTS.md, 2026-12-15).
+        """
+        tid = wp.tid()
+        i = wp.hash_grid_point_id(grid, tid)
+        xi = x[i]
+        vi = v[i]
+        rhoi = rho[i]
+        hi = h[i]
+        si = sigma[i] * (1.0 / (rhoi * rhoi))
+        ri = art[i]
+        m = soil.mass
+        use_art = soil.art_eps > 0.0
+        a = wp.vec3(0.0)
+        sd = wp.mat33(0.0)
+        shep = (m / rhoi) * kernel_w(space, 0.0, hi)  # the particle's own share
+        zeta = soil.diffusion * soil.c0
+        sig_a = sigma[i]
+        G0 = wp.mat33(0.0)
+        G1 = wp.mat33(0.0)
+        G2 = wp.mat33(0.0)
+        Lm = wp.mat33(0.0)
+        for img in range(space.image_count):
+            shift = image_shift(space, xi, img)
+            if not image_valid(shift):
                 continue
-            rhoj = rho[j]
-            r = wp.sqrt(r2)
-            gw = kernel_f(space, r, hab) * d
-            T = si + sigma[j] * (1.0 / (rhoj * rhoj))
-            vab = vi - v[j]
-            vr = wp.dot(vab, d)
-            if vr < 0.0 and soil.alpha > 0.0:
-                mu_ab = hab * vr / (r2 + 0.01 * hab * hab)
-                T = T + (soil.alpha * soil.c0 * mu_ab / (0.5 * (rhoi + rhoj))) * wp.identity(n=3, dtype=float)
-            if use_art:
-                fab = wp.pow(kernel_w(space, r, hab) * soil.inv_w_dx, soil.art_n)
-                T = T + fab * (ri + art[j])
-            a += m * (T * gw)
-            if zeta > 0.0:
-                xgw = wp.dot(d, gw) / (r2 + 0.01 * hab * hab)
-                geo = (rhoi * wp.dot(soil.geo_gravity, d)) * soil.k0_tensor
-                dtau = sig_a - sigma[j] + geo
-                corr = 0.5 * ((gx[i] + gx[j]) * d[0] + (gy[i] + gy[j]) * d[1])
-                if space.dim == 3:
-                    corr += 0.5 * (gz[i] + gz[j]) * d[2]
-                vb = m / rhoj
-                sd += (zeta * hab * 2.0 * xgw * vb) * (dtau - corr)
-                shep += vb * kernel_w(space, r, hab)
-                G0 -= (vb * gw[0]) * dtau
-                G1 -= (vb * gw[1]) * dtau
-                G2 -= (vb * gw[2]) * dtau
-                Lm -= vb * wp.outer(d, gw)
-        if walls_near(walls, q):
-            for w in wp.hash_grid_query(walls.grid, q, space.radius):
-                d = q - walls.position[w]
+            q = xi + shift
+            for j in wp.hash_grid_query(grid, q, space.radius):
+                d = q - x[j]
                 r2 = wp.dot(d, d)
-                hab = 0.5 * (hi + soil.h0)
-                if not wall_in_reach(plates, walls.side[w], xi, walls.position[w], r2, hab):
+                hab = 0.5 * (hi + h[j])
+                if not pair_in_reach(plates, q, x[j], r2, hab):
                     continue
-                rhow = walls.density[w]
-                gw = kernel_f(space, wp.sqrt(r2), hab) * d
-                T = si + walls.stress[w] * (1.0 / (rhow * rhow))
-                vab = vi - walls.ghost_velocity[w]
+                rhoj = rho[j]
+                r = wp.sqrt(r2)
+                gw = kernel_f(space, r, hab) * d
+                T = si + sigma[j] * (1.0 / (rhoj * rhoj))
+                vab = vi - v[j]
                 vr = wp.dot(vab, d)
                 if vr < 0.0 and soil.alpha > 0.0:
                     mu_ab = hab * vr / (r2 + 0.01 * hab * hab)
-                    T = T + (soil.alpha * soil.c0 * mu_ab / (0.5 * (rhoi + rhow))) * wp.identity(n=3, dtype=float)
-                a += (rhow * walls.volume) * (T * gw)
+                    T = T + (soil.alpha * soil.c0 * mu_ab / (0.5 * (rhoi + rhoj))) * wp.identity(n=3, dtype=float)
+                if use_art:
+                    fab = wp.pow(kernel_w(space, r, hab) * soil.inv_w_dx, soil.art_n)
+                    T = T + fab * (ri + art[j])
+                a += m * (T * gw)
                 if zeta > 0.0:
-                    r = wp.sqrt(r2)
                     xgw = wp.dot(d, gw) / (r2 + 0.01 * hab * hab)
                     geo = (rhoi * wp.dot(soil.geo_gravity, d)) * soil.k0_tensor
-                    dtau = sig_a - walls.stress[w] + geo
-                    corr = gx[i] * d[0] + gy[i] * d[1] + gz[i] * d[2]  # a ghost carries the particle's gradient
-                    vw = walls.volume
-                    sd += (zeta * hab * 2.0 * xgw * vw) * (dtau - corr)
-                    shep += vw * kernel_w(space, r, hab)
-                    G0 -= (vw * gw[0]) * dtau
-                    G1 -= (vw * gw[1]) * dtau
-                    G2 -= (vw * gw[2]) * dtau
-                    Lm -= vw * wp.outer(d, gw)
-    acc_out[i] = a + soil.gravity - (soil.damping * damping_on[0]) * vi
-    if shep < 0.95:
-        sd = wp.mat33(0.0)  # truncated support (free surface): the one-sided sum would bias sigma
-    sigma_diff_out[i] = sd
-    if zeta > 0.0:
-        if space.dim == 2:
-            Lm[2, 2] = 1.0
-        inv = wp.identity(n=3, dtype=float)
-        if wp.abs(wp.determinant(Lm)) > 1.0e-3:
-            inv = wp.inverse(Lm)
-        # G_k = sum_l (L^-1)_lk G_l: grad_k of tau from the renormalised kernel gradient L^-1 grad W
-        gx_out[i] = inv[0, 0] * G0 + inv[1, 0] * G1 + inv[2, 0] * G2
-        gy_out[i] = inv[0, 1] * G0 + inv[1, 1] * G1 + inv[2, 1] * G2
-        if space.dim == 3:  # (in 2-D the z gradient stays zero and is not read)
-            gz_out[i] = inv[0, 2] * G0 + inv[1, 2] * G1 + inv[2, 2] * G2
+                    dtau = sig_a - sigma[j] + geo
+                    corr = 0.5 * ((gx[i] + gx[j]) * d[0] + (gy[i] + gy[j]) * d[1])
+                    if wp.static(dim3):
+                        corr += 0.5 * (gz[i] + gz[j]) * d[2]
+                    vb = m / rhoj
+                    sd += (zeta * hab * 2.0 * xgw * vb) * (dtau - corr)
+                    shep += vb * kernel_w(space, r, hab)
+                    G0 -= (vb * gw[0]) * dtau
+                    G1 -= (vb * gw[1]) * dtau
+                    if wp.static(dim3):
+                        G2 -= (vb * gw[2]) * dtau
+                    Lm -= vb * wp.outer(d, gw)
+            if walls_near(walls, q):
+                for w in wp.hash_grid_query(walls.grid, q, space.radius):
+                    d = q - walls.position[w]
+                    r2 = wp.dot(d, d)
+                    hab = 0.5 * (hi + soil.h0)
+                    if not wall_in_reach(plates, walls.side[w], xi, walls.position[w], r2, hab):
+                        continue
+                    rhow = walls.density[w]
+                    gw = kernel_f(space, wp.sqrt(r2), hab) * d
+                    T = si + walls.stress[w] * (1.0 / (rhow * rhow))
+                    vab = vi - walls.ghost_velocity[w]
+                    vr = wp.dot(vab, d)
+                    if vr < 0.0 and soil.alpha > 0.0:
+                        mu_ab = hab * vr / (r2 + 0.01 * hab * hab)
+                        T = T + (soil.alpha * soil.c0 * mu_ab / (0.5 * (rhoi + rhow))) * wp.identity(n=3, dtype=float)
+                    a += (rhow * walls.volume) * (T * gw)
+                    if zeta > 0.0:
+                        r = wp.sqrt(r2)
+                        xgw = wp.dot(d, gw) / (r2 + 0.01 * hab * hab)
+                        geo = (rhoi * wp.dot(soil.geo_gravity, d)) * soil.k0_tensor
+                        dtau = sig_a - walls.stress[w] + geo
+                        corr = gx[i] * d[0] + gy[i] * d[1]  # a ghost carries the particle's gradient
+                        if wp.static(dim3):
+                            corr += gz[i] * d[2]
+                        vw = walls.volume
+                        sd += (zeta * hab * 2.0 * xgw * vw) * (dtau - corr)
+                        shep += vw * kernel_w(space, r, hab)
+                        G0 -= (vw * gw[0]) * dtau
+                        G1 -= (vw * gw[1]) * dtau
+                        if wp.static(dim3):
+                            G2 -= (vw * gw[2]) * dtau
+                        Lm -= vw * wp.outer(d, gw)
+        acc_out[i] = a + soil.gravity - (soil.damping * damping_on[0]) * vi
+        if shep < 0.95:
+            sd = wp.mat33(0.0)  # truncated support (free surface): the one-sided sum would bias sigma
+        sigma_diff_out[i] = sd
+        if zeta > 0.0:
+            if space.dim == 2:
+                Lm[2, 2] = 1.0
+            inv = wp.identity(n=3, dtype=float)
+            if wp.abs(wp.determinant(Lm)) > 1.0e-3:
+                inv = wp.inverse(Lm)
+            # G_k = sum_l (L^-1)_lk G_l: grad_k of tau from the renormalised kernel gradient L^-1 grad W
+            gx_out[i] = inv[0, 0] * G0 + inv[1, 0] * G1 + inv[2, 0] * G2
+            gy_out[i] = inv[0, 1] * G0 + inv[1, 1] * G1 + inv[2, 1] * G2
+            if space.dim == 3:  # (in 2-D the z gradient stays zero and is not read)
+                gz_out[i] = inv[0, 2] * G0 + inv[1, 2] * G1 + inv[2, 2] * G2
+
+    return _soil_momentum
+
+
+soil_momentum = make_soil_momentum(False)
+soil_momentum_3d = make_soil_momentum(True)

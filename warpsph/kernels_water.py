@@ -467,168 +467,182 @@ def water_wall_ghosts(
     ghost_rho[w] = nw * tait_density(pw, wat)
 
 
-@wp.kernel
-def water_momentum(
-    space: Space,
-    plates: Plates,
-    wat: WaterParams,
-    grid: wp.uint64,
-    walls: Walls,
-    x: wp.array(dtype=wp.vec3),
-    v: wp.array(dtype=wp.vec3),
-    rho: wp.array(dtype=float),
-    p: wp.array(dtype=float),
-    h: wp.array(dtype=float),
-    mass: wp.array(dtype=float),
-    poro: wp.array(dtype=float),
-    acc_out: wp.array(dtype=wp.vec3),
-    pore_grad_out: wp.array(dtype=wp.vec3),
-):
-    """Momentum of water (paper eq. 5), one pass over water and wall neighbours,
-    with rho the apparent density n rho_w and P = n p the apparent pressure
-    (n = 1 outside soil):
+def make_water_momentum(with_soil: bool):
+    """water_momentum specialised at compile time: with_soil = False drops the coupling sums (G^n, G^p and
+    the difference form's moment matrix) from the code, not only from the run, so that a scene without soil
+    does not pay their registers (sm_90: 94 against 162, which halved the water-only pass's occupancy); the
+    arithmetic of what remains is unchanged."""
 
-      dv_a/dt = - sum_b m_b (P_a/rho_a^2 + P_b/rho_b^2) grad_a W_ab + (p_a/rho_a) G^n_a
-                + sum_b m_b (mu_a + mu_b)/(rho_a rho_b) x_ab.grad_a W_ab/(r^2+eta^2) v_ab   (Morris et al. 1997)
-                - sum_b m_b Pi_ab grad_a W_ab                                               (Monaghan 1992)
-                + g,
-      Pi_ab = -alpha c0 mu_ab / rho_ab,  mu_ab = h_ab v_ab.x_ab/(r^2+eta^2) if v_ab.x_ab < 0.
+    @wp.kernel(name="water_momentum_soil" if with_soil else "water_momentum")
+    def _water_momentum(
+        space: Space,
+        plates: Plates,
+        wat: WaterParams,
+        grid: wp.uint64,
+        walls: Walls,
+        x: wp.array(dtype=wp.vec3),
+        v: wp.array(dtype=wp.vec3),
+        rho: wp.array(dtype=float),
+        p: wp.array(dtype=float),
+        h: wp.array(dtype=float),
+        mass: wp.array(dtype=float),
+        poro: wp.array(dtype=float),
+        acc_out: wp.array(dtype=wp.vec3),
+        pore_grad_out: wp.array(dtype=wp.vec3),
+    ):
+        """Momentum of water (paper eq. 5), one pass over water and wall neighbours,
+        with rho the apparent density n rho_w and P = n p the apparent pressure
+        (n = 1 outside soil):
 
-    The first two terms are -grad(n p)/rho + p grad(n)/rho = -n grad(p)/rho, the
-    pore-water pressure force per unit mixture volume of METHOD.md section 4
-    (docs/THEORY.md section 10). G^n_a = sum_b V_b (n_b - n_a) grad_a W_ab is the
-    porosity gradient sampled at the water particles, the one the symmetric sum
-    holds, so that the two cancel exactly and leave -n_a sum_b V_b (p_a + p_b)
-    grad_a W_ab: no force proportional to p where n jumps. Its reaction acts on
-    the soil through pore_grad_out_a = G^p_a = sum_b V_b (p_a + p_b) grad_a W_ab
-    (kernels_coupling.soil_coupling).
+          dv_a/dt = - sum_b m_b (P_a/rho_a^2 + P_b/rho_b^2) grad_a W_ab + (p_a/rho_a) G^n_a
+                    + sum_b m_b (mu_a + mu_b)/(rho_a rho_b) x_ab.grad_a W_ab/(r^2+eta^2) v_ab   (Morris et al. 1997)
+                    - sum_b m_b Pi_ab grad_a W_ab                                               (Monaghan 1992)
+                    + g,
+          Pi_ab = -alpha c0 mu_ab / rho_ab,  mu_ab = h_ab v_ab.x_ab/(r^2+eta^2) if v_ab.x_ab < 0.
 
-    Option (pore_pressure_gradient = "difference", difference_form = 1): in soil the
-    symmetric sum equals the consistent gradient only on a regular lattice; it also
-    holds 2 p_a E_a, E_a = sum_b V_b grad_a W_ab. In free water that force keeps the
-    particles ordered; in soil the drag pins the water to the skeleton, so as water
-    seeps through the porosity change at a soil surface E_a grows, and 2 p_a E_a (p
-    the full hydrostatic pore pressure) acts as a head drop at the faces (Darcy
-    column at k = 1e-3: 17 % of the head after 1 s, 32 % after 3 s). With the option the water in
-    soil takes the renormalised difference form (Randles & Libersky 1996)
+        The first two terms are -grad(n p)/rho + p grad(n)/rho = -n grad(p)/rho, the
+        pore-water pressure force per unit mixture volume of METHOD.md section 4
+        (docs/THEORY.md section 10). G^n_a = sum_b V_b (n_b - n_a) grad_a W_ab is the
+        porosity gradient sampled at the water particles, the one the symmetric sum
+        holds, so that the two cancel exactly and leave -n_a sum_b V_b (p_a + p_b)
+        grad_a W_ab: no force proportional to p where n jumps. Its reaction acts on
+        the soil through pore_grad_out_a = G^p_a = sum_b V_b (p_a + p_b) grad_a W_ab
+        (kernels_coupling.soil_coupling).
 
-      G^c_a = M_a^-1 sum_b V_b (p_b - p_a) grad_a W_ab,   M_a = sum_b V_b x_ba (x) grad_a W_ab
+        Option (pore_pressure_gradient = "difference", difference_form = 1): in soil the
+        symmetric sum equals the consistent gradient only on a regular lattice; it also
+        holds 2 p_a E_a, E_a = sum_b V_b grad_a W_ab. In free water that force keeps the
+        particles ordered; in soil the drag pins the water to the skeleton, so as water
+        seeps through the porosity change at a soil surface E_a grows, and 2 p_a E_a (p
+        the full hydrostatic pore pressure) acts as a head drop at the faces (Darcy
+        column at k = 1e-3: 17 % of the head after 1 s, 32 % after 3 s). With the option the water in
+        soil takes the renormalised difference form (Randles & Libersky 1996)
 
-    (water and walls, p_w = P_w/n_w; the plain difference form if |det M_a| < 0.05),
-    exact for a linear p on any arrangement: the pressure part A^p_a of the sum above
-    (with p_a G^n_a) is replaced by -n_a G^c_a/rho_a with weight
-    s_a = min(1, DIFFERENCE_RAMP (1 - n_a)) support_weight(M_a) (1 where the solid fraction is
-    0.5 % or more and the support full, 0 in free water and at a free surface, which keep the
-    symmetric form). The change
-    D_a = s_a (-n_a G^c_a/rho_a - A^p_a) is a force m_a D_a on the water that the soil
-    takes back, spread over the soil around a by v_s W_as/(1 - n_a), so that momentum
-    stays exact: pore_grad_out_a = G^p_a + rho_a D_a/(1 - n_a).
+          G^c_a = M_a^-1 sum_b V_b (p_b - p_a) grad_a W_ab,   M_a = sum_b V_b x_ba (x) grad_a W_ab
 
-    Option "consistent" (difference_form = 2): the water as above, but the soil's
-    buoyancy takes the same blend of gradients, pore_grad_out_a = G^p_a + s_a (G^c_a - G^p_a),
-    and D_a has no reaction. D_a is then -(2 n_a p_a/rho_a) E_a plus the difference of two
-    consistent gradient estimates: a particle-disorder force on neither layer. Momentum is
-    conserved to the truncation error of G^c (not to round-off).
+        (water and walls, p_w = P_w/n_w; the plain difference form if |det M_a| < 0.05),
+        exact for a linear p on any arrangement: the pressure part A^p_a of the sum above
+        (with p_a G^n_a) is replaced by -n_a G^c_a/rho_a with weight
+        s_a = min(1, DIFFERENCE_RAMP (1 - n_a)) support_weight(M_a) (1 where the solid fraction is
+        0.5 % or more and the support full, 0 in free water and at a free surface, which keep the
+        symmetric form). The change
+        D_a = s_a (-n_a G^c_a/rho_a - A^p_a) is a force m_a D_a on the water that the soil
+        takes back, spread over the soil around a by v_s W_as/(1 - n_a), so that momentum
+        stays exact: pore_grad_out_a = G^p_a + rho_a D_a/(1 - n_a).
 
-    Wall neighbours use the ghost values
-    (apparent pressure P_w = n_w p_w and density, mirrored velocity, porosity
-    n_w, m_w = rho_w V_w). Pairs separated by a plate do not interact. In a
-    scene without soil (pore_grad_out of length 0) neither is computed: n = 1, G^n = 0.
-    """
-    tid = wp.tid()
-    i = wp.hash_grid_point_id(grid, tid)
-    xi = x[i]
-    vi = v[i]
-    rhoi = rho[i]
-    hi = h[i]
-    ni = poro[i]
-    pi = p[i]
-    pri = ni * pi / (rhoi * rhoi)
-    a = wp.vec3(0.0)
-    gn = wp.vec3(0.0)  # G^n: porosity gradient sampled at the water particles
-    gp = wp.vec3(0.0)  # G^p: pore-pressure gradient, for the soil's buoyancy
-    coupled = pore_grad_out.shape[0] > 0
-    corr = coupled and wat.difference_form != 0 and ni < 1.0
-    mom = wp.mat33(0.0)  # moment matrix sum_b V_b x_ba (x) grad_a W_ab (corrected difference form)
-    gd = wp.vec3(0.0)  # sum_b V_b (p_b - p_a) grad_a W_ab
-    ap = wp.vec3(0.0)  # the symmetric sum's pressure part
-    for img in range(space.image_count):
-        shift = image_shift(space, xi, img)
-        if not image_valid(shift):
-            continue
-        q = xi + shift
-        for j in wp.hash_grid_query(grid, q, space.radius):
-            d = q - x[j]
-            r2 = wp.dot(d, d)
-            hab = 0.5 * (hi + h[j])
-            if not pair_in_reach(plates, q, x[j], r2, hab):
+        Option "consistent" (difference_form = 2): the water as above, but the soil's
+        buoyancy takes the same blend of gradients, pore_grad_out_a = G^p_a + s_a (G^c_a - G^p_a),
+        and D_a has no reaction. D_a is then -(2 n_a p_a/rho_a) E_a plus the difference of two
+        consistent gradient estimates: a particle-disorder force on neither layer. Momentum is
+        conserved to the truncation error of G^c (not to round-off).
+
+        Wall neighbours use the ghost values
+        (apparent pressure P_w = n_w p_w and density, mirrored velocity, porosity
+        n_w, m_w = rho_w V_w). Pairs separated by a plate do not interact. In a
+        scene without soil (pore_grad_out of length 0) neither is computed: n = 1, G^n = 0.
+        """
+        tid = wp.tid()
+        i = wp.hash_grid_point_id(grid, tid)
+        xi = x[i]
+        vi = v[i]
+        rhoi = rho[i]
+        hi = h[i]
+        ni = poro[i]
+        pi = p[i]
+        pri = ni * pi / (rhoi * rhoi)
+        a = wp.vec3(0.0)
+        gn = wp.vec3(0.0)  # G^n: porosity gradient sampled at the water particles
+        gp = wp.vec3(0.0)  # G^p: pore-pressure gradient, for the soil's buoyancy
+        coupled = wp.static(with_soil) and pore_grad_out.shape[0] > 0  # a compile-time False without soil
+        corr = coupled and wat.difference_form != 0 and ni < 1.0
+        mom = wp.mat33(0.0)  # moment matrix sum_b V_b x_ba (x) grad_a W_ab (corrected difference form)
+        gd = wp.vec3(0.0)  # sum_b V_b (p_b - p_a) grad_a W_ab
+        ap = wp.vec3(0.0)  # the symmetric sum's pressure part
+        for img in range(space.image_count):
+            shift = image_shift(space, xi, img)
+            if not image_valid(shift):
                 continue
-            rhoj = rho[j]
-            m = mass[j]
-            f = kernel_f(space, wp.sqrt(r2), hab)
-            gw = f * d
-            vab = vi - v[j]
-            eta = 0.01 * hab * hab
-            xgw = r2 * f / (r2 + eta)  # x_ab . grad W / (r^2 + eta^2)
-            coef_p = -m * (pri + poro[j] * p[j] / (rhoj * rhoj))  # the pressure part
-            coef = coef_p
-            coef_v = m * 2.0 * wat.mu / (rhoi * rhoj) * xgw
-            vr = wp.dot(vab, d)
-            if vr < 0.0 and wat.alpha > 0.0:
-                mu_ab = hab * vr / (r2 + eta)
-                coef += m * wat.alpha * wat.c0 * mu_ab / (0.5 * (rhoi + rhoj))
-            a += coef * gw + coef_v * vab
-            if coupled:
-                vol = m / rhoj
-                gn += (vol * (poro[j] - ni)) * gw
-                gp += (vol * (pi + p[j])) * gw
-                if corr:
-                    mom -= (vol * f) * wp.outer(d, d)
-                    gd += (vol * (p[j] - pi)) * gw
-                    ap += coef_p * gw
-        if walls_near(walls, q):
-            for w in wp.hash_grid_query(walls.grid, q, space.radius):
-                d = q - walls.position[w]
+            q = xi + shift
+            for j in wp.hash_grid_query(grid, q, space.radius):
+                d = q - x[j]
                 r2 = wp.dot(d, d)
-                hab = 0.5 * (hi + wat.h0)
-                if not wall_in_reach(plates, walls.side[w], xi, walls.position[w], r2, hab):
+                hab = 0.5 * (hi + h[j])
+                if not pair_in_reach(plates, q, x[j], r2, hab):
                     continue
-                rhow = walls.density[w]
-                mw = rhow * walls.volume
+                rhoj = rho[j]
+                m = mass[j]
                 f = kernel_f(space, wp.sqrt(r2), hab)
                 gw = f * d
+                vab = vi - v[j]
                 eta = 0.01 * hab * hab
-                xgw = r2 * f / (r2 + eta)
-                vab = vi - walls.ghost_velocity[w]
-                coef_p = -mw * (pri + walls.pressure[w] / (rhow * rhow))
+                xgw = r2 * f / (r2 + eta)  # x_ab . grad W / (r^2 + eta^2)
+                coef_p = -m * (pri + poro[j] * p[j] / (rhoj * rhoj))  # the pressure part
                 coef = coef_p
-                coef_v = mw * 2.0 * wat.mu / (rhoi * rhow) * xgw
+                coef_v = m * 2.0 * wat.mu / (rhoi * rhoj) * xgw
                 vr = wp.dot(vab, d)
                 if vr < 0.0 and wat.alpha > 0.0:
                     mu_ab = hab * vr / (r2 + eta)
-                    coef += mw * wat.alpha * wat.c0 * mu_ab / (0.5 * (rhoi + rhow))
+                    coef += m * wat.alpha * wat.c0 * mu_ab / (0.5 * (rhoi + rhoj))
                 a += coef * gw + coef_v * vab
                 if coupled:
-                    nw = walls.porosity[w]
-                    gn += (walls.volume * (nw - ni)) * gw
-                    gp += (walls.volume * (pi + walls.pressure[w] / nw)) * gw
+                    vol = m / rhoj
+                    gn += (vol * (poro[j] - ni)) * gw
+                    gp += (vol * (pi + p[j])) * gw
                     if corr:
-                        mom -= (walls.volume * f) * wp.outer(d, d)
-                        gd += (walls.volume * (walls.pressure[w] / nw - pi)) * gw
+                        mom -= (vol * f) * wp.outer(d, d)
+                        gd += (vol * (p[j] - pi)) * gw
                         ap += coef_p * gw
-    a += (pi / rhoi) * gn + wat.gravity
-    if corr:
-        gc = moment_solve(mom, gd, space.dim, gd)
-        wd = wp.min(1.0, DIFFERENCE_RAMP * (1.0 - ni)) * support_weight(mom, space.dim)
-        delta = wd * ((-ni / rhoi) * gc - (ap + (pi / rhoi) * gn))
-        a += delta
-        if wat.difference_form == 1:
-            gp += delta * (rhoi / (1.0 - ni))
-        else:  # consistent: the soil's buoyancy from the same gradient, no reaction of the dropped 2 p_a E_a
-            gp += wd * (gc - gp)
-    acc_out[i] = a
-    if coupled:
-        pore_grad_out[i] = gp
+            if walls_near(walls, q):
+                for w in wp.hash_grid_query(walls.grid, q, space.radius):
+                    d = q - walls.position[w]
+                    r2 = wp.dot(d, d)
+                    hab = 0.5 * (hi + wat.h0)
+                    if not wall_in_reach(plates, walls.side[w], xi, walls.position[w], r2, hab):
+                        continue
+                    rhow = walls.density[w]
+                    mw = rhow * walls.volume
+                    f = kernel_f(space, wp.sqrt(r2), hab)
+                    gw = f * d
+                    eta = 0.01 * hab * hab
+                    xgw = r2 * f / (r2 + eta)
+                    vab = vi - walls.ghost_velocity[w]
+                    coef_p = -mw * (pri + walls.pressure[w] / (rhow * rhow))
+                    coef = coef_p
+                    coef_v = mw * 2.0 * wat.mu / (rhoi * rhow) * xgw
+                    vr = wp.dot(vab, d)
+                    if vr < 0.0 and wat.alpha > 0.0:
+                        mu_ab = hab * vr / (r2 + eta)
+                        coef += mw * wat.alpha * wat.c0 * mu_ab / (0.5 * (rhoi + rhow))
+                    a += coef * gw + coef_v * vab
+                    if coupled:
+                        nw = walls.porosity[w]
+                        gn += (walls.volume * (nw - ni)) * gw
+                        gp += (walls.volume * (pi + walls.pressure[w] / nw)) * gw
+                        if corr:
+                            mom -= (walls.volume * f) * wp.outer(d, d)
+                            gd += (walls.volume * (walls.pressure[w] / nw - pi)) * gw
+                            ap += coef_p * gw
+        a += (pi / rhoi) * gn + wat.gravity
+        if corr:
+            gc = moment_solve(mom, gd, space.dim, gd)
+            wd = wp.min(1.0, DIFFERENCE_RAMP * (1.0 - ni)) * support_weight(mom, space.dim)
+            delta = wd * ((-ni / rhoi) * gc - (ap + (pi / rhoi) * gn))
+            a += delta
+            if wat.difference_form == 1:
+                gp += delta * (rhoi / (1.0 - ni))
+            else:  # consistent: the soil's buoyancy from the same gradient, no reaction of the dropped 2 p_a E_a
+                gp += wd * (gc - gp)
+        acc_out[i] = a
+        if coupled:
+            pore_grad_out[i] = gp
+
+    return _water_momentum
+
+
+water_momentum = make_water_momentum(False)
+"""Momentum of water without soil (pore_grad_out of length 0; see make_water_momentum)."""
+water_momentum_soil = make_water_momentum(True)
+"""Momentum of pore water: the coupling sums included (pore_grad_out of the water's length)."""
 
 
 @wp.kernel

@@ -208,7 +208,8 @@ class WaterLayerSolver(LayerSolver):
     def momentum(self, so: State):
         b = so.layers[self.name]
         m = self.model
-        wp.launch(kw.water_momentum, dim=self.layer.count, device=m.device,
+        kernel = kw.water_momentum_soil if b.pore_grad.shape[0] > 0 else kw.water_momentum
+        wp.launch(kernel, dim=self.layer.count, device=m.device,
                   inputs=[m.space, self.plates, self.params, self.grid.id, self.walls(b), b.particle_position,
                           b.particle_velocity, b.particle_density, b.particle_pressure, b.particle_h,
                           b.particle_mass, b.particle_porosity],
@@ -332,7 +333,8 @@ class SoilLayerSolver(LayerSolver):
         if self.params.diffusion > 0.0:  # the pass reads last step's gradients and writes this step's
             for prev, cur in zip(b.stress_grad_prev[:m.dim], grads[:m.dim]):  # (z unused in 2-D)
                 wp.copy(prev, cur)
-        wp.launch(ks.soil_momentum, dim=self.layer.count, device=m.device,
+        kernel = ks.soil_momentum_3d if m.dim == 3 else ks.soil_momentum
+        wp.launch(kernel, dim=self.layer.count, device=m.device,
                   inputs=[m.space, self.plates, self.params, self.grid.id, self.walls(b), self.damping_on,
                           b.particle_position, b.particle_velocity, b.particle_density, b.particle_h,
                           b.particle_stress, b.particle_art_stress, *b.stress_grad_prev],

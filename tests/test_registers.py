@@ -1,0 +1,53 @@
+"""Register budgets of the GPU neighbour passes (benchmarks/registers.py), checked without a GPU.
+
+A neighbour pass waits on memory, so its speed follows the warps resident per SM. An H100 SM has
+65,536 registers, so at Warp's 256 threads per block a kernel of <= 128 registers keeps 2 blocks
+resident and one of 129-255 keeps 1. In session 25, on an H100, the water momentum pass of a scene
+without soil cost 1.90 times its session-2 time (0.895 -> 1.70 ns per particle). It held 162
+registers: the coupling sums, switched off at run time, still took registers. The kernel is now
+specialised at compile time (kernels_water.make_water_momentum), which brings it to 94 registers.
+These tests keep it there, and keep the soil momentum's 2-D spill (kernels_soil.make_soil_momentum:
+200 -> 32 bytes of stack frame) from coming back.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from conftest import load_script
+
+pytest.importorskip("elftools")
+BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
+
+
+@pytest.fixture(scope="module")
+def regs():
+    tool = load_script(BENCH / "registers.py")
+    try:
+        out = {m: tool.kernel_registers(m, 90) for m in ("kernels_water", "kernels_soil")}
+    except Exception as exc:  # noqa: BLE001 (no NVRTC in this Warp build: nothing to check)
+        pytest.skip(f"cannot compile for sm_90 here: {exc}")
+    return tool, out
+
+
+def test_blocks_per_sm_closed_form(regs):
+    tool, _ = regs
+    assert [tool.blocks_per_sm(r) for r in (32, 64, 94, 128, 129, 162, 255)] == [8, 4, 2, 2, 1, 1, 1]
+
+
+def test_water_passes_keep_two_blocks_per_sm(regs):
+    tool, r = regs
+    w = r["kernels_water"]
+    for k in ("water_momentum", "water_continuity", "water_wall_ghosts"):
+        assert tool.blocks_per_sm(w[k]["registers"]) >= 2, (k, w[k])
+        assert w[k]["frame_bytes"] == 0, (k, w[k])  # no spill
+    # the specialisation is what keeps it: the variant with the coupling sums holds more registers
+    assert w["water_momentum_soil"]["registers"] > w["water_momentum"]["registers"] + 32
+
+
+def test_soil_momentum_2d_spills_less_than_3d(regs):
+    _, r = regs
+    s = r["kernels_soil"]
+    assert s["soil_momentum"]["frame_bytes"] <= 64, s["soil_momentum"]  # was 200 B before the 2-D variant
+    assert s["soil_momentum_3d"]["frame_bytes"] > s["soil_momentum"]["frame_bytes"]
