@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # One GPU session after warp's two parts are staged (see ../shared/docs/GPU.md):
 #   bash benchmarks/gpu_session.sh [tests|throughput|validation|coupling|throughput-coupled|throughput-all|throughput-3d|piping|critical ...]
+# blockdim: the sheet-pile and water steps at 256 and 128 threads per block (--block-dim).
 # throughput-3d: the 3-D water step at 1e6 and 1e7 particles and the 3-D sheet-pile tank (a pile of finite width)
 # at >= 5M particles (issue 6's 3-D figures).
 # throughput-all: every throughput case (water, soil, coupled, sheet-pile, sheet-pile-air) at ~1e6 particles,
@@ -56,6 +57,16 @@ for what in ${@:-tests throughput validation}; do
         set -- $c
         timeout ${THR_TIMEOUT:-280} python3 benchmarks/throughput.py --case $1 --device cuda:0 --sizes $2 $3 \
           --json "$OUT/throughput_$1.json" 2>"$OUT/throughput_$1.err" | tee "$OUT/throughput_$1.md"
+      done ;;
+    blockdim)
+      # session 25's register counts (benchmarks/registers.py): water_momentum_soil 162, soil_momentum 255 per thread;
+      # 128 threads per block keep 12 warps per SM resident at 162 against 8 at 256. Default, then 128, same call.
+      for c in sheet-pile water; do
+        for bd in 256 128; do
+          timeout ${THR_TIMEOUT:-150} python3 benchmarks/throughput.py --case $c --device cuda:0 --sizes ${THR_SIZES:-1e6} \
+            --block-dim $bd --json "$OUT/throughput_${c}_bd$bd.json" 2>"$OUT/throughput_${c}_bd$bd.err" \
+            | tee "$OUT/throughput_${c}_bd$bd.md"
+        done
       done ;;
   esac
 done

@@ -187,15 +187,28 @@ def main(argv=None):
                          "its column's width L; sheet-pile-3d: the 3-D tank with a pile of finite width (dx divides "
                          "5 mm)")
     ap.add_argument("--direct", action="store_true", help="time direct launches, not the captured step")
+    ap.add_argument("--block-dim", type=int, default=None,
+                    help="threads per block for every warpsph kernel module (Warp's default 256). The registers "
+                         "per thread do not change with it (benchmarks/registers.py), so a 129-168-register pass "
+                         "keeps 3 blocks of 128 (12 warps) per SM against 1 of 256 (8). Rows carry it; do not "
+                         "--record them as the default's figures")
     args = ap.parse_args(argv)
     wp.config.log_level = wp.LOG_WARNING
     wp.init()
+    if args.block_dim:
+        import importlib  # noqa: PLC0415
+        import pkgutil  # noqa: PLC0415
+
+        for m in pkgutil.iter_modules(warpsph.__path__):
+            if m.name.startswith("kernels_"):
+                wp.set_module_options({"block_dim": args.block_dim}, importlib.import_module(f"warpsph.{m.name}"))
     dev = wp.get_device(args.device)
     name = dev.name if dev.is_cuda else "cpu"
     rows = []
     for size in args.sizes:
         r = measure(size, args.device, args.steps, args.repeat, args.case, graph=not args.direct)
         r["graph"] = not args.direct
+        r["block_dim"] = args.block_dim or 256
         r["device"] = name
         rows.append(r)
         print(json.dumps(r), file=sys.stderr, flush=True)
@@ -227,6 +240,8 @@ def main(argv=None):
     for line in regression.compare(rows, regression.load(args.history), args.case):
         print(line)
     if args.record:
+        if args.block_dim not in (None, 256):
+            sys.exit("--record: the history holds figures at Warp's default 256 threads per block")
         regression.record(rows, args.case, args.history)
         print(f"recorded in {args.history}")
 
