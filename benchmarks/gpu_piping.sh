@@ -12,11 +12,21 @@
 #                                                   # (rigid, dx 5 and 2.5 mm), then the loose sand held at H = 0.22 m
 #   OUT=... bash benchmarks/gpu_piping.sh air       # three phases: critical head with air by ramp against the saturated
 #                                                   # sand, holds at 2.5 mm, air-escape at dx 5 / 2.5 mm, upward 2.5 mm
-#   OUT=... bash benchmarks/gpu_piping.sh ensemble  # the dense 0.020 m/s ramp at dx 5 mm: seven members (jitter 1e-4 dx)
+#   OUT=... bash benchmarks/gpu_piping.sh ensemble  # the dense 0.020 m/s ramp at dx 5 mm: one plain run, six jittered (1e-4 dx)
 #   OUT=... bash benchmarks/gpu_piping.sh fine-ramps # both 0.020 m/s ramps at dx 1.25 mm, side by side
 set -uo pipefail
 export PYTHONPATH=$HOME/warp-site:$PWD PYTHONUNBUFFERED=1 WARP_CACHE_PATH=$HOME/wc
 OUT=${OUT:-/tmp/out}; mkdir -p "$OUT/sweep"
+# the device's reply keeps at most 8 files: on exit (a timeout's TERM too) pack $OUT into one archive when it
+# holds more (session 25 lost five JSON files)
+pack_out() {
+  if [ "$(find "$OUT" -type f | wc -l)" -gt 8 ]; then
+    local t; t=$(mktemp /tmp/gpu_out.XXXXXX.tgz)
+    tar czf "$t" -C "$OUT" . && find "$OUT" -mindepth 1 -delete && mv "$t" "$OUT/gpu_out.tgz"
+  fi
+}
+trap pack_out EXIT
+trap 'exit 143' TERM
 nvidia-smi --query-gpu=name --format=csv,noheader | tee "$OUT/gpu.txt"
 T=${T:-540}
 case ${1:-sweep} in
@@ -175,13 +185,10 @@ case ${1:-sweep} in
     # loose -0.95 %, dense +9.2 %), both side by side; G=--graph with warp >= 1.20
     G=${RAMPGRAPH:-}
     s() { local name=$1; shift; timeout "$T" python3 benchmarks/piping_sweep.py "$@" $G --json "$OUT/sweep/$name.json" > "$OUT/sweep/$name.txt" 2>&1 & }
+    python3 benchmarks/piping_sweep.py hold sheet-pile-loose --dx 0.00125 --t-end 0.0005 --frames 1 $G --json "$OUT/sweep/warm.json" > "$OUT/sweep/warm.txt" 2>&1
     s ramp_1p25mm_loose ramp sheet-pile-loose --dx 0.00125 --ramp-time 3 --h-start 0.19 --h-end 0.25 --frames 60 --stop 0.0006
     s ramp_1p25mm_dense ramp sheet-pile-dense --dx 0.00125 --ramp-time 4 --h-start 0.22 --h-end 0.30 --frames 80 --stop 0.0006
     wait
     for f in "$OUT"/sweep/*.txt; do echo "$(basename "$f"): $(tail -n 1 "$f")"; done
     tar czf "$OUT/fine_ramps.tgz" -C "$OUT" sweep && rm -rf "$OUT/sweep" ;;
 esac
-# the device's reply keeps at most 8 files: pack the rest into one archive
-if [ "$(find "$OUT" -type f | wc -l)" -gt 8 ]; then
-  (cd "$OUT" && tar czf ../gpu_out.tgz . && find . -mindepth 1 -delete && mv ../gpu_out.tgz .)
-fi

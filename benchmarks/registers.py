@@ -8,7 +8,8 @@ threads per block, a kernel of <= 128 registers keeps 2 blocks (16 warps) reside
 129-255 registers keeps 1. Session 25 found the water momentum pass at 162 registers (1 block):
 run-time-off coupling sums held registers in a scene without soil. That was twice its session-2 cost
 on the H100 (0.895 -> 1.70 ns per particle). A kernel past 255 registers spills to local memory,
-which shows up as a stack frame.
+which shows up in its stack frame (local memory per thread: spills and
+local arrays; `water_kick`'s 48 B frame at 30 registers is not a spill).
 
 How: ``wp.compile_aot_module(module, arch=...)`` compiles with Warp's NVRTC, which needs no driver,
 into the kernel cache. The cubin is an ELF file. Its ``.nv.info`` sections hold NVIDIA's
@@ -69,7 +70,9 @@ def kernel_registers(module: str, arch: int = 90) -> dict[str, dict[str, int]]:
             for sym, attrs in cubin_attributes(p).items():
                 if "_cuda_kernel_forward" in sym:
                     name = sym.split("_cuda_kernel_forward")[0].rsplit("_", 1)[0]  # drop the hash
-                    out[name] = {"registers": attrs.get("registers", 0), "frame_bytes": attrs.get("frame_bytes", 0)}
+                    if "registers" not in attrs:
+                        raise RuntimeError(f"{p}: no EIATTR_REGCOUNT record for {sym}")
+                    out[name] = {"registers": attrs["registers"], "frame_bytes": attrs.get("frame_bytes", 0)}
     return out
 
 

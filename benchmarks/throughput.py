@@ -168,6 +168,21 @@ def measure(n_fluid, device, steps, repeat, case="water", graph=True):
     return res
 
 
+def use_block_dim(block_dim: int) -> None:
+    """Every later ``wp.launch`` without its own block_dim runs at ``block_dim`` threads per block. A
+    module's "block_dim" option is not enough: warp 1.20's launch resolves None to 256 before it reads
+    the module's default (benchmarks/NOTES.md, session 25), so the launch itself is wrapped; the solver
+    looks ``wp.launch`` up at each call."""
+    launch = wp.launch
+
+    def launch_at(*args, **kwargs):
+        if kwargs.get("block_dim") is None:
+            kwargs["block_dim"] = block_dim
+        return launch(*args, **kwargs)
+
+    wp.launch = launch_at
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--device", default="cuda:0")
@@ -188,20 +203,15 @@ def main(argv=None):
                          "5 mm)")
     ap.add_argument("--direct", action="store_true", help="time direct launches, not the captured step")
     ap.add_argument("--block-dim", type=int, default=None,
-                    help="threads per block for every warpsph kernel module (Warp's default 256). The registers "
-                         "per thread do not change with it (benchmarks/registers.py), so a 129-168-register pass "
-                         "keeps 3 blocks of 128 (12 warps) per SM against 1 of 256 (8). Rows carry it; do not "
-                         "--record them as the default's figures")
+                    help="threads per block of every launch (Warp's default 256). The registers per thread do "
+                         "not change with it (benchmarks/registers.py), so a 129-168-register pass keeps 3 blocks "
+                         "of 128 (12 warps) per SM against 1 of 256 (8). Rows carry it and are compared only "
+                         "with figures at the same block size")
     args = ap.parse_args(argv)
     wp.config.log_level = wp.LOG_WARNING
     wp.init()
     if args.block_dim:
-        import importlib  # noqa: PLC0415
-        import pkgutil  # noqa: PLC0415
-
-        for m in pkgutil.iter_modules(warpsph.__path__):
-            if m.name.startswith("kernels_"):
-                wp.set_module_options({"block_dim": args.block_dim}, importlib.import_module(f"warpsph.{m.name}"))
+        use_block_dim(args.block_dim)
     dev = wp.get_device(args.device)
     name = dev.name if dev.is_cuda else "cpu"
     rows = []
@@ -240,8 +250,6 @@ def main(argv=None):
     for line in regression.compare(rows, regression.load(args.history), args.case):
         print(line)
     if args.record:
-        if args.block_dim not in (None, 256):
-            sys.exit("--record: the history holds figures at Warp's default 256 threads per block")
         regression.record(rows, args.case, args.history)
         print(f"recorded in {args.history}")
 

@@ -48,7 +48,7 @@ def test_ramp_scene_sets_levels_and_checks_range():
         PileGeometry.from_scene(warpsph.builtin_scene("submerged-soil"))
 
 
-@pytest.mark.parametrize("scene", ["sheet-pile-loose", "sheet-pile-dense", "sheet-pile-air"])
+@pytest.mark.parametrize("scene", ["sheet-pile-loose", "sheet-pile-dense", "sheet-pile-air", "sheet-pile-3d"])
 @pytest.mark.parametrize("dx", [0.005, 0.0025, 0.00125, 0.000625])
 def test_ramp_scene_at_finer_dx(scene, dx):
     """At any --dx the upstream block (x-midpoint in reservoir.upstream) is the one raised: its top is
@@ -63,6 +63,16 @@ def test_ramp_scene_at_finer_dx(scene, dx):
     assert len(up) == 1 and len(down) == 1
     assert up[0].hi[1] == pytest.approx(r.reservoir.level + 0.19)
     assert down[0].hi[1] == pytest.approx(sc.reservoir.level)
+
+
+def test_with_head_refuses_a_block_across_the_pile():
+    """A water block whose midpoint lies upstream but which reaches past the pile is not an upstream
+    reservoir: raising it would flood the downstream side."""
+    sc = warpsph.builtin_scene("sheet-pile-loose")
+    up = next(b for b in sc.block if b.layer == "water" and b.hi[0] <= 0.2)
+    up.hi[0] = 0.35  # midpoint 0.175 m, inside reservoir.upstream = [0, 0.1975]
+    with pytest.raises(ConfigError, match="ends before reservoir.downstream"):
+        ramp_scene(sc, 0.19, 0.25, 3.0)
 
 
 def test_piping_command_writes_table_and_figures(tmp_path, capsys):

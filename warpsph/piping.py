@@ -424,13 +424,15 @@ def with_head(scene, head: float):
         raise ConfigError(f"scene {sc.scene.name!r}: a head difference needs a [reservoir] table")
     if not head > 0.0:
         raise ConfigError(f"head = {head}: must be > 0 [m]")
-    # the upstream water: blocks whose x-midpoint lies in the range (a block may reach the pile face,
-    # past the range's end: the range ends dx/2 short of the face at the scene's own dx, which --dx changes)
+    # the upstream water: blocks whose x-midpoint lies in the range and that end before the downstream
+    # range starts (a block may reach the pile face, past the range's end: the range ends dx/2 short of
+    # the face at the scene's own dx, which --dx changes)
     ups = [b for b in sc.block if b.layer == "water"
-           and res.upstream[0] <= 0.5 * (b.lo[0] + b.hi[0]) <= res.upstream[1]]
+           and res.upstream[0] <= 0.5 * (b.lo[0] + b.hi[0]) <= res.upstream[1]
+           and b.lo[0] >= res.upstream[0] - 1e-9 and b.hi[0] <= res.downstream[0] + 1e-9]
     if not ups:
         raise ConfigError(f"reservoir.upstream = {list(res.upstream)}: no water block has its x-midpoint in "
-                          "this range")
+                          f"this range and ends before reservoir.downstream starts ({res.downstream[0]} m)")
     if sc.domain.hi[1] < res.level + head + 2.0 * sc.solver.dx:
         raise ConfigError(f"head = {head}: the upstream level would be {res.level + head:.4g} m, above the "
                           f"domain top {sc.domain.hi[1]} m")

@@ -361,8 +361,13 @@ class Simulation:
         [m] along each of the scene's axes (x, y in 2-D), before the first step: one member of an
         ensemble of runs that differ only by that offset (e.g. amplitude 1e-4 dx, far below the
         particle spacing, to measure how sensitive a creeping onset is to rounding-level changes).
+
         The start positions that displacements are measured from move with the particles, so the
-        displacement starts at zero. Reproducible: ``seed`` fixes the offsets of a given layer."""
+        displacement starts at zero. What the construction computed from the unmoved positions is
+        kept: the first accelerations and time step, and the pore water's porosity-scaled masses
+        (Solver.initialize, not repeatable: it would scale the masses twice). At amplitude << dx they
+        differ from the moved lattice's by O(amplitude/dx). Reproducible: the offsets depend on
+        ``seed``, the layer's name and the particles' ids only."""
         if self.state.step > 0:
             raise ConfigError(f"jitter: the run is at step {self.state.step}; jitter only before the first step")
         if layer not in self.state.layers:
@@ -370,15 +375,18 @@ class Simulation:
         if not (math.isfinite(amplitude) and 0.0 <= amplitude < 0.5 * self.scene.solver.dx):
             raise ConfigError(f"jitter: amplitude = {amplitude}: must be >= 0 and < dx/2 = "
                               f"{0.5 * self.scene.solver.dx:g} [m]")
+        import zlib  # noqa: PLC0415
+
         ls = self.state.layers[layer]
         ids = ls.particle_id.numpy()
-        rng = np.random.default_rng(seed)
+        rng = np.random.default_rng([seed, zlib.crc32(layer.encode())])  # another stream per layer
         off = np.zeros((len(ids), 3))
         off[np.argsort(ids), :self.model.dim] = rng.uniform(-amplitude, amplitude, (len(ids), self.model.dim))
-        x = ls.particle_position.numpy().astype(np.float64) + off  # offsets by particle id, not storage order
-        ls.particle_position.assign(x.astype(ls.particle_position.numpy().dtype))
+        x = ls.particle_position.numpy()
+        moved = (x.astype(np.float64) + off).astype(x.dtype)  # offsets by particle id, not storage order
+        ls.particle_position.assign(moved)
         if ls.particle_initial_position is not None:
-            ls.particle_initial_position.assign(ls.particle_position.numpy())
+            ls.particle_initial_position.assign(moved)
 
     # ---- output -----------------------------------------------------------------
 
