@@ -17,23 +17,16 @@
 set -uo pipefail
 export PYTHONPATH=$HOME/warp-site:$PWD PYTHONUNBUFFERED=1 WARP_CACHE_PATH=$HOME/wc
 OUT=${OUT:-/tmp/out}; mkdir -p "$OUT/sweep"
-# the device's reply keeps at most 8 files: on exit (a timeout's TERM too) pack $OUT into one archive when it
-# holds more (session 25 lost five JSON files)
-pack_out() {
-  if [ "$(find "$OUT" -type f | wc -l)" -gt 8 ]; then
-    local t; t=$(mktemp /tmp/gpu_out.XXXXXX.tgz)
-    tar czf "$t" -C "$OUT" . && find "$OUT" -mindepth 1 -delete && mv "$t" "$OUT/gpu_out.tgz"
-  fi
-}
-trap pack_out EXIT
-trap 'exit 143' TERM
+. "$(dirname "$0")/gpu_common.sh"  # pack_out on exit
 nvidia-smi --query-gpu=name --format=csv,noheader | tee "$OUT/gpu.txt"
 T=${T:-540}
+G=""  # extra piping_sweep options of a mode (--direct / --graph)
+# one run in the background: s NAME ARGS... -> $OUT/sweep/NAME.json and .txt
+s() { local name=$1; shift; timeout "$T" python3 benchmarks/piping_sweep.py "$@" $G --json "$OUT/sweep/$name.json" > "$OUT/sweep/$name.txt" 2>&1 & }
 case ${1:-sweep} in
   sweep)
     # compile once before the side-by-side runs share the kernel cache
     python3 benchmarks/piping_sweep.py hold sheet-pile-loose --t-end 0.002 --frames 1 --json "$OUT/sweep/warm.json" > "$OUT/sweep/warm.txt" 2>&1
-    s() { local name=$1; shift; timeout "$T" python3 benchmarks/piping_sweep.py "$@" --json "$OUT/sweep/$name.json" > "$OUT/sweep/$name.txt" 2>&1 & }
     for sc in loose dense; do
       if [ $sc = loose ]; then hr="--h-start 0.12 --h-end 0.28"; else hr="--h-start 0.14 --h-end 0.30"; fi
       s ramp4_5mm_$sc ramp sheet-pile-$sc --dx 0.005 --ramp-time 4 --frames 80 $hr
@@ -97,7 +90,6 @@ case ${1:-sweep} in
   ramps)
     # the CPU's ramp rate (0.04 m/s), the dense one carried past its CPU ramp end (0.30 m)
     G=${RAMPGRAPH:---direct}  # RAMPGRAPH=--graph once the probe has passed on this card
-    s() { local name=$1; shift; timeout "$T" python3 benchmarks/piping_sweep.py "$@" $G --json "$OUT/sweep/$name.json" > "$OUT/sweep/$name.txt" 2>&1 & }
     python3 benchmarks/piping_sweep.py hold sheet-pile-loose --dx 0.005 --t-end 0.002 --frames 1 $G --json "$OUT/sweep/warm.json" > "$OUT/sweep/warm.txt" 2>&1
     s ramp_2p5mm_loose ramp sheet-pile-loose --dx 0.0025 --ramp-time 4 --frames 80 --h-start 0.12 --h-end 0.28
     s ramp_2p5mm_dense ramp sheet-pile-dense --dx 0.0025 --ramp-time 5.5 --frames 110 --h-start 0.14 --h-end 0.36
@@ -117,7 +109,6 @@ case ${1:-sweep} in
     tar czf "$OUT/ramps.tgz" -C "$OUT" sweep && rm -rf "$OUT/sweep" ;;
   consistent)
     G=${RAMPGRAPH:---direct}
-    s() { local name=$1; shift; timeout "$T" python3 benchmarks/piping_sweep.py "$@" $G --json "$OUT/sweep/$name.json" > "$OUT/sweep/$name.txt" 2>&1 & }
     python3 benchmarks/piping_sweep.py hold sheet-pile-loose --dx 0.005 --t-end 0.002 --frames 1 $G --json "$OUT/sweep/warm.json" > "$OUT/sweep/warm.txt" 2>&1
     for g in consistent difference; do  # session 8's 0.020 m/s ramps (CPU: both +7.7 % with difference)
       s slow_5mm_dense_$g ramp sheet-pile-dense --dx 0.005 --ramp-time 4 --frames 80 --h-start 0.22 --h-end 0.30 --stop 0.001 --gradient $g
@@ -143,7 +134,6 @@ case ${1:-sweep} in
   air)
     # three layers were never checked captured on a GPU: direct launches unless RAMPGRAPH=--graph
     G=${RAMPGRAPH:---direct}
-    s() { local name=$1; shift; timeout "$T" python3 benchmarks/piping_sweep.py "$@" $G --json "$OUT/sweep/$name.json" > "$OUT/sweep/$name.txt" 2>&1 & }
     python3 benchmarks/piping_sweep.py hold sheet-pile-air --dx 0.005 --t-end 0.002 --frames 1 $G --json "$OUT/sweep/warm.json" > "$OUT/sweep/warm.txt" 2>&1
     # the critical head with air by a ramp at 0.02 m/s from well below the saturated Terzaghi head (0.2016 m),
     # beside the saturated sand at the same rate and the same numerics (no pore-water shifting: it is off
@@ -172,7 +162,6 @@ case ${1:-sweep} in
     # at dx 5 mm unjittered and six members whose soil starts moved by 1e-4 dx (Simulation.jitter, seeds 1-6), side by
     # side; read each with piping.heave_onset_reading afterwards. G=--graph with warp >= 1.20 (checked in session 8)
     G=${RAMPGRAPH:-}
-    s() { local name=$1; shift; timeout "$T" python3 benchmarks/piping_sweep.py "$@" $G --json "$OUT/sweep/$name.json" > "$OUT/sweep/$name.txt" 2>&1 & }
     python3 benchmarks/piping_sweep.py hold sheet-pile-dense --t-end 0.002 --frames 1 $G --json "$OUT/sweep/warm.json" > "$OUT/sweep/warm.txt" 2>&1
     r="ramp sheet-pile-dense --dx 0.005 --ramp-time 4 --h-start 0.22 --h-end 0.30 --frames 80 --stop 0.0006"
     s dense_j0 $r
@@ -184,7 +173,6 @@ case ${1:-sweep} in
     # the critical heads by the 0.020 m/s ramps at dx 1.25 mm (1.3e5 particles; session 25 had them at 2.5 mm:
     # loose -0.95 %, dense +9.2 %), both side by side; G=--graph with warp >= 1.20
     G=${RAMPGRAPH:-}
-    s() { local name=$1; shift; timeout "$T" python3 benchmarks/piping_sweep.py "$@" $G --json "$OUT/sweep/$name.json" > "$OUT/sweep/$name.txt" 2>&1 & }
     python3 benchmarks/piping_sweep.py hold sheet-pile-loose --dx 0.00125 --t-end 0.0005 --frames 1 $G --json "$OUT/sweep/warm.json" > "$OUT/sweep/warm.txt" 2>&1
     s ramp_1p25mm_loose ramp sheet-pile-loose --dx 0.00125 --ramp-time 3 --h-start 0.19 --h-end 0.25 --frames 60 --stop 0.0006
     s ramp_1p25mm_dense ramp sheet-pile-dense --dx 0.00125 --ramp-time 4 --h-start 0.22 --h-end 0.30 --frames 80 --stop 0.0006

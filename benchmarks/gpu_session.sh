@@ -12,16 +12,7 @@ export PYTHONPATH=$HOME/warp-site:/tmp/site:$PWD
 export PYTHONUNBUFFERED=1
 OUT=${OUT:-/tmp/out}
 mkdir -p "$OUT"
-# the device's reply keeps at most 8 files: on exit (a timeout's TERM too) pack $OUT into one archive when it
-# holds more (session 25 lost five JSON files)
-pack_out() {
-  if [ "$(find "$OUT" -type f | wc -l)" -gt 8 ]; then
-    local t; t=$(mktemp /tmp/gpu_out.XXXXXX.tgz)
-    tar czf "$t" -C "$OUT" . && find "$OUT" -mindepth 1 -delete && mv "$t" "$OUT/gpu_out.tgz"
-  fi
-}
-trap pack_out EXIT
-trap 'exit 143' TERM
+. "$(dirname "$0")/gpu_common.sh"  # pack_out on exit
 if [ -d .whl ] && [ ! -d /tmp/site ]; then
   python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --target /tmp/site .whl/*.whl
 fi

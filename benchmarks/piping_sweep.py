@@ -62,6 +62,8 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=0, help="the jitter's seed")
     ap.add_argument("--json", required=True)
     args = ap.parse_args(argv)
+    if not (math.isfinite(args.jitter) and 0.0 <= args.jitter < 0.5):
+        ap.error(f"--jitter = {args.jitter}: must be >= 0 and < 0.5 (in units of dx)")
     wp.config.log_level = wp.LOG_WARNING
     sc = warpsph.builtin_scene(args.scene)
     if args.dx:

@@ -208,6 +208,9 @@ def main(argv=None):
                          "of 128 (12 warps) per SM against 1 of 256 (8). Rows carry it and are compared only "
                          "with figures at the same block size")
     args = ap.parse_args(argv)
+    if args.block_dim is not None and not 1 <= args.block_dim <= 1024:
+        ap.error(f"--block-dim = {args.block_dim}: must be 1 to 1024 threads per block (CUDA's limit; a multiple "
+                 "of 32 fills whole warps)")
     wp.config.log_level = wp.LOG_WARNING
     wp.init()
     if args.block_dim:
