@@ -118,8 +118,10 @@ SCENES = {"water": dam_break_scene, "soil": collapse_scene, "coupled": submerged
           "water-3d": dam_break_3d_scene, "sheet-pile-3d": piping_3d_scene}
 
 
-def measure(n_fluid, device, steps, repeat, case="water", graph=True):
+def measure(n_fluid, device, steps, repeat, case="water", graph=True, block_dim=None):
     sc = SCENES[case](n_fluid)
+    if block_dim is not None:
+        sc.solver.block_dim = block_dim
     t_build = time.perf_counter()
     sim = Simulation(sc, device, graph=graph)
     t_build = time.perf_counter() - t_build
@@ -151,7 +153,8 @@ def measure(n_fluid, device, steps, repeat, case="water", graph=True):
         passes.update({f"porosity_{nm}": lambda c=cpl: c.porosity(st),
                        f"coupling_{nm}": lambda c=cpl: c.forces(st, st.dt)})
     res = {"particles": n, "walls": nw, "dx": sc.solver.dx, "build_s": t_build, "step_ms": step * 1e3,
-           "particle_steps_per_s": n / step, "ns_per_particle_step": step / n * 1e9, "passes_ns_per_particle": {}}
+           "particle_steps_per_s": n / step, "ns_per_particle_step": step / n * 1e9, "passes_ns_per_particle": {},
+           "block_dim": sim.model.block_dim, "dtype": "fp64" if st.dt.dtype == wp.float64 else "fp32"}
     zero = wp.zeros(1, dtype=st.dt.dtype, device=device)  # float64 in the float64 build
     saved = st.dt
     st.dt = zero  # passes timed at dt = 0 so the state does not drift while they repeat
@@ -166,21 +169,6 @@ def measure(n_fluid, device, steps, repeat, case="water", graph=True):
     reorder = timed(device, lambda: sim.solver.reorder(st), max(steps // 10, 3), repeat)
     res["reorder_ms"] = reorder * 1e3
     return res
-
-
-def use_block_dim(block_dim: int) -> None:
-    """Every later ``wp.launch`` without its own block_dim runs at ``block_dim`` threads per block. A
-    module's "block_dim" option is not enough: warp 1.20's launch resolves None to 256 before it reads
-    the module's default (benchmarks/NOTES.md, session 25), so the launch itself is wrapped; the solver
-    looks ``wp.launch`` up at each call."""
-    launch = wp.launch
-
-    def launch_at(*args, **kwargs):
-        if kwargs.get("block_dim") is None:
-            kwargs["block_dim"] = block_dim
-        return launch(*args, **kwargs)
-
-    wp.launch = launch_at
 
 
 def main(argv=None):
@@ -208,20 +196,18 @@ def main(argv=None):
                          "of 128 (12 warps) per SM against 1 of 256 (8). Rows carry it and are compared only "
                          "with figures at the same block size")
     args = ap.parse_args(argv)
-    if args.block_dim is not None and not 1 <= args.block_dim <= 1024:
-        ap.error(f"--block-dim = {args.block_dim}: must be 1 to 1024 threads per block (CUDA's limit; a multiple "
-                 "of 32 fills whole warps)")
+    if args.block_dim is not None and (not 32 <= args.block_dim <= 1024 or args.block_dim % 32):
+        ap.error(f"--block-dim = {args.block_dim}: must be a multiple of 32 from 32 to 1024 threads per block "
+                 "(whole warps; CUDA's limit)")
     wp.config.log_level = wp.LOG_WARNING
     wp.init()
-    if args.block_dim:
-        use_block_dim(args.block_dim)
     dev = wp.get_device(args.device)
     name = dev.name if dev.is_cuda else "cpu"
     rows = []
     for size in args.sizes:
-        r = measure(size, args.device, args.steps, args.repeat, args.case, graph=not args.direct)
+        r = measure(size, args.device, args.steps, args.repeat, args.case, graph=not args.direct,
+                    block_dim=args.block_dim)
         r["graph"] = not args.direct
-        r["block_dim"] = args.block_dim or 256
         r["device"] = name
         rows.append(r)
         print(json.dumps(r), file=sys.stderr, flush=True)
@@ -236,7 +222,8 @@ def main(argv=None):
              "water-3d": "water step, 3-D dam break",
              "sheet-pile-3d": "full coupled step, 3-D sheet-pile-3d (particles of both layers; reservoir moves "
                               "between batches not timed)"}[args.case]
-    print(f"\n{title}, fp32, {name}, {'direct launches' if args.direct else 'captured'}")
+    launch = "direct launches" if args.direct else "captured"
+    print(f"\n{title}, {rows[0]['dtype']}, {name}, {rows[0]['block_dim']} threads per block, {launch}")
     if args.case in ("coupled", "sheet-pile", "sheet-pile-air", "sheet-pile-3d"):
         for r in rows:
             print("passes ns per particle (of all layers):", json.dumps({k: round(v, 3) for k, v in

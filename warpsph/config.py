@@ -70,6 +70,10 @@ def check_kernel(kernel: str, h_factor: float, path: str = "") -> None:
                           f"term; docs/THEORY.md section 1)")
 
 
+BLOCK_DIM_DEFAULT = 128
+"""solver.block_dim's default: GPU threads per block (warp's own default is 256)."""
+
+
 @dataclass(kw_only=True)
 class SolverConfig:
     """Discretisation and time stepping."""
@@ -92,9 +96,16 @@ class SolverConfig:
     speed_limit: float = param(0.0, doc="instability guard: the run stops when a particle's speed exceeds this "
                                "(0 = each layer's wave speed: water c0, soil P-wave speed, i.e. Mach 1 where the "
                                "model assumes Mach <= 0.1)", unit="m/s", ge=0.0)
+    block_dim: int = param(BLOCK_DIM_DEFAULT, doc="GPU threads per block of every particle pass (a multiple of "
+                           "32; the CPU ignores it). 128 keeps more warps resident than warp's 256 where a pass "
+                           "needs 160-255 registers a thread: the sheet-pile step 12 % faster on an H100 "
+                           "(benchmarks/RESULTS.md, session 26)", ge=32, le=1024)
 
     def validate(self, path):
         check_kernel(self.kernel, self.h_factor, path)
+        if self.block_dim % 32:
+            raise ConfigError(f"{path}.block_dim = {self.block_dim}: must be a multiple of 32 (a warp) from 32 to "
+                              f"1024")
 
 
 PORE_PRESSURE_GRADIENTS = ("symmetric", "difference", "consistent")

@@ -94,6 +94,7 @@ class Model:
     layer_walls: dict[str, WallModel] = field(default_factory=dict)
     layer_plates: dict[str, Plates] = field(default_factory=dict)
     layer_guards: dict[str, Plates] = field(default_factory=dict)
+    block_dim: int = 128  # GPU threads per block of every launch (solver.block_dim; the CPU ignores it)
 
     def walls_of(self, layer: str) -> WallModel:
         return self.layer_walls.get(layer, self.walls)

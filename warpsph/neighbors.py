@@ -22,7 +22,7 @@ def neighbor_lists(model: Model, src_x: wp.array, dst_x: wp.array, radius: float
     n = len(dst_x)
     count = wp.zeros(n, dtype=wp.int32, device=model.device)
     nb = wp.full((n, capacity), -1, dtype=wp.int32, device=model.device)
-    wp.launch(kn.neighbor_list, dim=n, device=model.device,
+    wp.launch(kn.neighbor_list, dim=n, device=model.device, block_dim=model.block_dim,
               inputs=[model.space, model.plates, grid.id, src_x, dst_x, float(radius), capacity],
               outputs=[count, nb])
     return count.numpy(), nb.numpy()
@@ -40,7 +40,7 @@ def interpolate(model: Model, src_x: wp.array, src_volume, src_value, dst_points
                                                                     dtype=float, device=dev)
     out = wp.zeros(len(dst), dtype=float, device=dev)
     sh = wp.zeros(len(dst), dtype=float, device=dev)
-    wp.launch(kn.interpolate, dim=len(dst), device=dev,
+    wp.launch(kn.interpolate, dim=len(dst), device=dev, block_dim=model.block_dim,
               inputs=[model.space, model.plates, grid.id, src_x, vol, val, float(h), dst], outputs=[out, sh])
     s = sh.numpy()
     return np.where(s > 0, out.numpy() / np.where(s > 0, s, 1), np.nan), s

@@ -67,16 +67,16 @@ class Reservoirs:
         dev = self.model.device
         self._top.fill_(-1.0e30)
         self._count.zero_()
-        wp.launch(kr.reservoir_top, dim=n, device=dev,
+        wp.launch(kr.reservoir_top, dim=n, device=dev, block_dim=self.model.block_dim,
                   inputs=[self.params, ls.particle_position, ls.particle_porosity], outputs=[self._top])
-        wp.launch(kr.reservoir_order, dim=self.params.columns, device=dev,
+        wp.launch(kr.reservoir_order, dim=self.params.columns, device=dev, block_dim=self.model.block_dim,
                   inputs=[self.params, self._top, self._cursor], outputs=[self._order])
-        wp.launch(kr.reservoir_transfer, dim=n, device=dev,
+        wp.launch(kr.reservoir_transfer, dim=n, device=dev, block_dim=self.model.block_dim,
                   inputs=[self.params, state.time, self._top, ls.particle_porosity, ls.particle_mass, self._order],
                   outputs=[self._count, ls.particle_position, ls.particle_velocity, ls.particle_density,
                            ls.particle_pressure, ls.particle_acceleration, self.moved])
-        wp.launch(kr.reservoir_advance_cursor, dim=1, device=dev, inputs=[self.params, self._count],
-                  outputs=[self._cursor])
+        wp.launch(kr.reservoir_advance_cursor, dim=1, device=dev, block_dim=self.model.block_dim,
+                  inputs=[self.params, self._count], outputs=[self._cursor])
 
     def moved_mass(self) -> float:
         """Mass moved from the downstream to the upstream reservoir so far [kg; per m of depth in 2-D]."""

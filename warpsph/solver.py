@@ -105,7 +105,7 @@ class Solver:
         Recomputes state.dt for the new stop time from the last step's statistics.
         """
         self.t_stop.fill_(float(t))
-        wp.launch(kc.advance_time, dim=1, device=self.model.device,
+        wp.launch(kc.advance_time, dim=1, device=self.model.device, block_dim=self.model.block_dim,
                   inputs=[len(self.layers), self.limits, self.stats, float(self.config.dt), self.t_stop, state.time,
                           self._zero_dt],
                   outputs=[state.time, state.dt])
@@ -177,7 +177,7 @@ class Solver:
         return all([lay.guard_grid() for lay in self.layers])
 
     def _advance_time(self, si: State, so: State):
-        wp.launch(kc.advance_time, dim=1, device=self.model.device,
+        wp.launch(kc.advance_time, dim=1, device=self.model.device, block_dim=self.model.block_dim,
                   inputs=[len(self.layers), self.limits, self.stats, float(self.config.dt), self.t_stop, si.time,
                           si.dt],
                   outputs=[so.time, so.dt])

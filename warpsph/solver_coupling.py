@@ -73,12 +73,13 @@ class Coupling:
         w, s = so.layers[self.water.name], so.layers[self.soil.name]
         ww = self.water.wm  # porosity at the walls the water sees
         if ww.count:
-            wp.launch(kcp.soil_wall_porosity, dim=ww.count, device=m.device,
+            wp.launch(kcp.soil_wall_porosity, dim=ww.count, device=m.device, block_dim=m.block_dim,
                       inputs=[m.space, self.water.plates, self.params, self.soil.grid.id, ww.position, ww.side,
                               s.particle_position, s.particle_density, s.particle_h],
                       outputs=[w.wall_porosity])
-        wp.launch(kcp.water_porosity, dim=self.water.layer.count, device=m.device,
-                  inputs=[m.space, self.water.plates, self.params, self.water.grid.id, self.soil.grid.id, self.water.walls(w),
+        wp.launch(kcp.water_porosity, dim=self.water.layer.count, device=m.device, block_dim=m.block_dim,
+                  inputs=[m.space, self.water.plates, self.params, self.water.grid.id, self.soil.grid.id,
+                          self.water.walls(w),
                           w.particle_position, w.particle_h, s.particle_position, s.particle_density, s.particle_h],
                   outputs=[w.particle_porosity, w.drag_weight])
 
@@ -86,7 +87,8 @@ class Coupling:
         """Water particles in soil carry the pore water only: m = n m0, rho = n rho (once, at t = 0)."""
         w = so.layers[self.water.name]
         wp.launch(kcp.scale_by_porosity, dim=self.water.layer.count, device=self.model.device,
-                  inputs=[w.particle_porosity], outputs=[w.particle_mass, w.particle_density])
+                  block_dim=self.model.block_dim, inputs=[w.particle_porosity],
+                  outputs=[w.particle_mass, w.particle_density])
 
     def forces(self, so: State, dt: wp.array):
         """Buoyancy and drag on the soil, drag on the water (after both momentum passes)."""
@@ -94,19 +96,20 @@ class Coupling:
         w, s = so.layers[self.water.name], so.layers[self.soil.name]
         rigid = self.params.rigid != 0
         if not rigid:
-            wp.launch(kcp.soil_coupling, dim=self.soil.layer.count, device=m.device,
+            wp.launch(kcp.soil_coupling, dim=self.soil.layer.count, device=m.device, block_dim=m.block_dim,
                       inputs=[m.space, self.water.plates, self.params, self.soil.grid.id, self.water.grid.id,
                               self.water.walls(w), dt, s.particle_position, s.particle_velocity,
                               s.particle_density, s.particle_h, w.particle_position, w.particle_velocity,
                               w.particle_density, w.pore_grad, w.particle_h, w.particle_mass,
                               w.particle_porosity, w.drag_weight, w.particle_acceleration],
                       outputs=[s.particle_acceleration, s.particle_drag])
-        wp.launch(kcp.water_drag, dim=self.water.layer.count, device=m.device,
-                  inputs=[m.space, self.water.plates, self.params, self.water.grid.id, self.soil.grid.id, self.water.walls(w),
+        wp.launch(kcp.water_drag, dim=self.water.layer.count, device=m.device, block_dim=m.block_dim,
+                  inputs=[m.space, self.water.plates, self.params, self.water.grid.id, self.soil.grid.id,
+                          self.water.walls(w),
                           dt, w.particle_position, w.particle_velocity, w.particle_h, w.particle_porosity,
                           w.drag_weight, s.particle_position, s.particle_velocity, s.particle_density, s.particle_h,
                           s.particle_acceleration],
                   outputs=[w.particle_acceleration])
         if not rigid:
-            wp.launch(kcp.add_drag, dim=self.soil.layer.count, device=m.device,
+            wp.launch(kcp.add_drag, dim=self.soil.layer.count, device=m.device, block_dim=m.block_dim,
                       inputs=[s.particle_drag], outputs=[s.particle_acceleration])

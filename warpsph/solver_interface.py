@@ -39,7 +39,7 @@ class Interface:
         m = self.model
         for a, b in self.pairs:
             la, lb = so.layers[a.name], so.layers[b.name]
-            wp.launch(ki.interface_rate, dim=a.layer.count, device=m.device,
+            wp.launch(ki.interface_rate, dim=a.layer.count, device=m.device, block_dim=m.block_dim,
                       inputs=[m.space, self.plates, a.grid.id, la.particle_position, la.particle_velocity,
                               la.particle_density, la.particle_h, b.grid.id, lb.particle_position,
                               lb.particle_velocity, lb.particle_density, lb.particle_h, lb.particle_mass,
@@ -53,7 +53,7 @@ class Interface:
         m = self.model
         for a, b in self.pairs:
             la, lb = so.layers[a.name], so.layers[b.name]
-            wp.launch(ki.interface_force, dim=a.layer.count, device=m.device,
+            wp.launch(ki.interface_force, dim=a.layer.count, device=m.device, block_dim=m.block_dim,
                       inputs=[m.space, self.plates, a.grid.id, la.particle_position, la.particle_velocity,
                               la.particle_density, la.particle_pressure, la.particle_h, a.params.mu,
                               b.grid.id, lb.particle_position, lb.particle_velocity, lb.particle_density,
@@ -63,8 +63,9 @@ class Interface:
         if self.sigma > 0.0:
             for a, b in self.pairs:
                 la, lb = so.layers[a.name], so.layers[b.name]
-                wp.launch(ki.surface_tension, dim=a.layer.count, device=m.device,
-                          inputs=[m.space, self.plates, self.sigma, a.grid.id, la.particle_position, la.particle_density,
+                wp.launch(ki.surface_tension, dim=a.layer.count, device=m.device, block_dim=m.block_dim,
+                          inputs=[m.space, self.plates, self.sigma, a.grid.id, la.particle_position,
+                                  la.particle_density,
                                   la.particle_h, la.particle_mass, self.normals[a.name], b.grid.id,
                                   lb.particle_position, lb.particle_density, lb.particle_h, lb.particle_mass,
                                   self.normals[b.name]],

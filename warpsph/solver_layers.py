@@ -66,7 +66,7 @@ class LayerSolver:
         """v^(n+1/2) = v^n + dt/2 a^n; x^(n+1) = x^n + dt v^(n+1/2) (with the wall-face guard)."""
         a, b = si.layers[self.name], so.layers[self.name]
         m = self.model
-        wp.launch(kw.water_kick_drift, dim=self.layer.count, device=m.device,
+        wp.launch(kw.water_kick_drift, dim=self.layer.count, device=m.device, block_dim=m.block_dim,
                   inputs=[m.space, self.guards, si.dt, a.particle_position, a.particle_velocity,
                           a.particle_acceleration, a.particle_position_residual],
                   outputs=[b.particle_position, b.particle_velocity, b.particle_position_residual])
@@ -82,7 +82,7 @@ class LayerSolver:
     def kick(self, so: State, stats: wp.array, dt: wp.array):
         """v^(n+1) = v^(n+1/2) + dt/2 a^(n+1); max |v|, |a| and the guard flag into stats."""
         b = so.layers[self.name]
-        wp.launch(kw.water_kick, dim=self.layer.count, device=self.model.device,
+        wp.launch(kw.water_kick, dim=self.layer.count, device=self.model.device, block_dim=self.model.block_dim,
                   inputs=[self.model.space, dt, b.particle_position, b.particle_velocity, b.particle_acceleration,
                           b.particle_density, self.stats_offset],
                   outputs=[b.particle_velocity, stats])
@@ -93,11 +93,11 @@ class LayerSolver:
         self.build_grid(state)
         dev = self.model.device
         wp.launch(kc.grid_permutation, dim=self.layer.count, inputs=[self.grid.id], outputs=[self._perm],
-                  device=dev)
+                  device=dev, block_dim=self.model.block_dim)
         for arr in ls.arrays().values():
             tmp = self._scratch[arr.dtype]
             wp.launch(_GATHER[arr.dtype], dim=self.layer.count, inputs=[self._perm, arr], outputs=[tmp],
-                      device=dev)
+                      device=dev, block_dim=self.model.block_dim)
             wp.copy(arr, tmp)
 
     def time_step_limits(self) -> list[float]:
@@ -140,12 +140,12 @@ class WaterLayerSolver(LayerSolver):
         if self._shift is None:
             return
         b, m = so.layers[self.name], self.model
-        wp.launch(kcp.pore_water_shift, dim=self.layer.count, device=m.device,
+        wp.launch(kcp.pore_water_shift, dim=self.layer.count, device=m.device, block_dim=m.block_dim,
                   inputs=[m.space, self.plates, self.walls(b), self.grid.id, self.shift_coef, m.dx, dt,
                           b.particle_position, b.particle_velocity, b.particle_density, b.particle_h,
                           b.particle_mass, b.particle_porosity],
                   outputs=[self._shift])
-        wp.launch(kcp.apply_shift, dim=self.layer.count, device=m.device,
+        wp.launch(kcp.apply_shift, dim=self.layer.count, device=m.device, block_dim=m.block_dim,
                   inputs=[m.space, self.guards, self._shift], outputs=[b.particle_position])
 
     def time_step_limits(self) -> list[float]:
@@ -160,7 +160,7 @@ class WaterLayerSolver(LayerSolver):
         b = so.layers[self.name]
         m = self.model
         if self.config.density == "summation":
-            wp.launch(kw.water_density_summation, dim=self.layer.count, device=m.device,
+            wp.launch(kw.water_density_summation, dim=self.layer.count, device=m.device, block_dim=m.block_dim,
                       inputs=[m.space, self.plates, self.params, self.grid.id, self.walls(b), b.particle_position,
                               b.particle_h, b.particle_mass, b.particle_porosity],
                       outputs=[b.particle_density, b.particle_pressure, b.particle_h])
@@ -174,11 +174,11 @@ class WaterLayerSolver(LayerSolver):
         b = so.layers[self.name]
         m = self.model
         if b.density_grad.shape[0] > 0:
-            wp.launch(kw.water_density_gradient, dim=self.layer.count, device=m.device,
+            wp.launch(kw.water_density_gradient, dim=self.layer.count, device=m.device, block_dim=m.block_dim,
                       inputs=[m.space, self.plates, self.params, self.grid.id, b.particle_position,
                               b.particle_density, b.particle_h, b.particle_mass, b.particle_porosity],
                       outputs=[b.density_grad])
-        wp.launch(kw.water_continuity, dim=self.layer.count, device=m.device,
+        wp.launch(kw.water_continuity, dim=self.layer.count, device=m.device, block_dim=m.block_dim,
                   inputs=[m.space, self.plates, self.params, self.grid.id, self.walls(b), b.particle_position,
                           b.particle_velocity, b.particle_density, b.particle_h, b.particle_mass,
                           b.particle_porosity, b.density_grad],
@@ -188,7 +188,7 @@ class WaterLayerSolver(LayerSolver):
         """rho^(n+1) = rho^n + dt drho/dt; p = EOS(rho/n)."""
         b = so.layers[self.name]
         m = self.model
-        wp.launch(kw.water_density_update, dim=self.layer.count, device=m.device,
+        wp.launch(kw.water_density_update, dim=self.layer.count, device=m.device, block_dim=m.block_dim,
                   inputs=[m.space, self.params, dt, b.particle_density, b.particle_density_rate, b.particle_mass,
                           b.particle_porosity, b.particle_density_residual],
                   outputs=[b.particle_density, b.particle_pressure, b.particle_h])
@@ -199,7 +199,7 @@ class WaterLayerSolver(LayerSolver):
         if wm.count == 0:
             return
         b = so.layers[self.name]
-        wp.launch(kw.water_wall_ghosts, dim=wm.count, device=m.device,
+        wp.launch(kw.water_wall_ghosts, dim=wm.count, device=m.device, block_dim=m.block_dim,
                   inputs=[m.space, self.plates, self.params, self.grid.id, wm.position, wm.normal, wm.side, wm.slip,
                           wm.velocity, b.particle_position, b.particle_velocity, b.particle_density,
                           b.particle_pressure, b.particle_h, b.particle_porosity, b.wall_porosity],
@@ -209,7 +209,7 @@ class WaterLayerSolver(LayerSolver):
         b = so.layers[self.name]
         m = self.model
         kernel = kw.water_momentum_soil if b.pore_grad.shape[0] > 0 else kw.water_momentum
-        wp.launch(kernel, dim=self.layer.count, device=m.device,
+        wp.launch(kernel, dim=self.layer.count, device=m.device, block_dim=m.block_dim,
                   inputs=[m.space, self.plates, self.params, self.grid.id, self.walls(b), b.particle_position,
                           b.particle_velocity, b.particle_density, b.particle_pressure, b.particle_h,
                           b.particle_mass, b.particle_porosity],
@@ -302,13 +302,13 @@ class SoilLayerSolver(LayerSolver):
             return
         b = so.layers[self.name]
         m = self.model
-        wp.launch(ks.soil_rates_and_stress, dim=self.layer.count, device=m.device,
+        wp.launch(ks.soil_rates_and_stress, dim=self.layer.count, device=m.device, block_dim=m.block_dim,
                   inputs=[m.space, self.plates, self.params, self.grid.id, self.walls(b), dt, b.particle_position,
                           b.particle_velocity, b.particle_density, b.particle_h, b.particle_stress,
                           b.particle_plastic_strain, b.particle_stress_diffusion],
                   outputs=[b.particle_density_rate, b.particle_stress, b.particle_plastic_strain,
                            b.particle_art_stress])
-        wp.launch(ks.soil_density_update, dim=self.layer.count, device=m.device,
+        wp.launch(ks.soil_density_update, dim=self.layer.count, device=m.device, block_dim=m.block_dim,
                   inputs=[dt, b.particle_density, b.particle_density_rate], outputs=[b.particle_density])
 
     def wall_ghosts(self, so: State):
@@ -317,7 +317,7 @@ class SoilLayerSolver(LayerSolver):
         if wm.count == 0 or self.rigid:
             return
         b = so.layers[self.name]
-        wp.launch(ks.soil_wall_ghosts, dim=wm.count, device=m.device,
+        wp.launch(ks.soil_wall_ghosts, dim=wm.count, device=m.device, block_dim=m.block_dim,
                   inputs=[m.space, self.plates, self.params, self.grid.id, wm.position, wm.normal, wm.mirror, wm.side,
                           wm.slip,
                           wm.velocity, b.particle_position, b.particle_velocity, b.particle_density, b.particle_h,
@@ -334,7 +334,7 @@ class SoilLayerSolver(LayerSolver):
             for prev, cur in zip(b.stress_grad_prev[:m.dim], grads[:m.dim]):  # (z unused in 2-D)
                 wp.copy(prev, cur)
         kernel = ks.soil_momentum_3d if m.dim == 3 else ks.soil_momentum
-        wp.launch(kernel, dim=self.layer.count, device=m.device,
+        wp.launch(kernel, dim=self.layer.count, device=m.device, block_dim=m.block_dim,
                   inputs=[m.space, self.plates, self.params, self.grid.id, self.walls(b), self.damping_on,
                           b.particle_position, b.particle_velocity, b.particle_density, b.particle_h,
                           b.particle_stress, b.particle_art_stress, *b.stress_grad_prev],
