@@ -72,3 +72,13 @@ def test_three_layers_launch_each_coupling_once_per_fluid():
     assert count[("kernels_coupling", "water_drag")] == 2 and count[("kernels_interface", "interface_force")] == 2
     assert ("kernels_coupling", "pore_water_shift") not in count
     assert sum(count.values()) == 24, dict(count)
+
+
+@pytest.mark.parametrize("scene, kernel", [
+    ("sheet-pile-loose", "soil_momentum_plain"),  # stress_diffusion = 0: the variant without its sums
+    ("column-collapse", "soil_momentum"),  # stress_diffusion = 0.1
+])
+def test_soil_momentum_variant_follows_stress_diffusion(scene, kernel):
+    _, count = _launches_per_step(scene)
+    momentum = {k for mod, k in count if mod == "kernels_soil" and k.startswith("soil_momentum")}
+    assert momentum == {kernel}, dict(count)

@@ -8,7 +8,9 @@ registers (counted here with warp 1.20.1's NVRTC; the H100 ran warp 1.19): the c
 off at run time, still took registers, the likely cause (its GPU gain not yet measured). The kernel is
 now specialised at compile time (kernels_water.make_water_momentum), which brings it to 94 registers.
 These tests keep it there, and keep the soil momentum's 2-D stack frame (local memory, spills
-included; kernels_soil.make_soil_momentum: 200 -> 32 bytes) from growing back.
+included; kernels_soil.make_soil_momentum: 200 -> 32 bytes) from growing back. Session 26: the soil
+momentum without stress diffusion (zeta = 0, the piping scenes) is its own variant, 120 registers with
+no stack frame against 255 with the diffusion's sums.
 """
 
 from __future__ import annotations
@@ -57,3 +59,12 @@ def test_soil_momentum_2d_stack_smaller_than_3d(regs):
     s = r["kernels_soil"]
     assert s["soil_momentum"]["frame_bytes"] <= 64, s["soil_momentum"]  # stack frame; 200 B before the 2-D variant
     assert s["soil_momentum_3d"]["frame_bytes"] > s["soil_momentum"]["frame_bytes"]
+
+
+def test_soil_momentum_without_diffusion_keeps_two_blocks_per_sm(regs):
+    tool, r = regs
+    s = r["kernels_soil"]
+    for k in ("soil_momentum_plain", "soil_momentum_3d_plain"):
+        assert tool.blocks_per_sm(s[k]["registers"]) >= 2, (k, s[k])
+        assert s[k]["frame_bytes"] == 0, (k, s[k])
+    assert s["soil_momentum"]["registers"] > s["soil_momentum_plain"]["registers"] + 64

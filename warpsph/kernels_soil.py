@@ -220,12 +220,15 @@ def soil_wall_ghosts(
     ghost_rho[w] = rg
 
 
-def make_soil_momentum(dim3: bool):
-    """soil_momentum specialised at compile time: dim3 = False drops the z parts of the stress
+def make_soil_momentum(dim3: bool, diffusion: bool = True):
+    """soil_momentum specialised at compile time. dim3 = False drops the z parts of the stress
     diffusion's gradient correction (G2, gz), zero in 2-D, from the code, so the 2-D kernel spills fewer
-    registers on a GPU (sm_90: 32 against 200 bytes); the arithmetic of what remains is unchanged."""
+    registers on a GPU (sm_90: 32 against 200 bytes). diffusion = False drops the stress diffusion
+    (zeta = 0, as in the piping scenes): its five 3x3 sums no longer hold registers where it is off at
+    run time (benchmarks/registers.py). The arithmetic of what remains is unchanged."""
+    name = "soil_momentum" + ("_3d" if dim3 else "") + ("" if diffusion else "_plain")
 
-    @wp.kernel(name="soil_momentum_3d" if dim3 else "soil_momentum")
+    @wp.kernel(name=name)
     def _soil_momentum(
         space: Space,
         plates: Plates,
@@ -296,6 +299,8 @@ def make_soil_momentum(dim3: bool):
         sd = wp.mat33(0.0)
         shep = (m / rhoi) * kernel_w(space, 0.0, hi)  # the particle's own share
         zeta = soil.diffusion * soil.c0
+        if wp.static(not diffusion):
+            zeta = 0.0
         sig_a = sigma[i]
         G0 = wp.mat33(0.0)
         G1 = wp.mat33(0.0)
@@ -325,7 +330,7 @@ def make_soil_momentum(dim3: bool):
                     fab = wp.pow(kernel_w(space, r, hab) * soil.inv_w_dx, soil.art_n)
                     T = T + fab * (ri + art[j])
                 a += m * (T * gw)
-                if zeta > 0.0:
+                if wp.static(diffusion) and zeta > 0.0:
                     xgw = wp.dot(d, gw) / (r2 + 0.01 * hab * hab)
                     geo = (rhoi * wp.dot(soil.geo_gravity, d)) * soil.k0_tensor
                     dtau = sig_a - sigma[j] + geo
@@ -356,7 +361,7 @@ def make_soil_momentum(dim3: bool):
                         mu_ab = hab * vr / (r2 + 0.01 * hab * hab)
                         T = T + (soil.alpha * soil.c0 * mu_ab / (0.5 * (rhoi + rhow))) * wp.identity(n=3, dtype=float)
                     a += (rhow * walls.volume) * (T * gw)
-                    if zeta > 0.0:
+                    if wp.static(diffusion) and zeta > 0.0:
                         r = wp.sqrt(r2)
                         xgw = wp.dot(d, gw) / (r2 + 0.01 * hab * hab)
                         geo = (rhoi * wp.dot(soil.geo_gravity, d)) * soil.k0_tensor
@@ -376,7 +381,7 @@ def make_soil_momentum(dim3: bool):
         if shep < 0.95:
             sd = wp.mat33(0.0)  # truncated support (free surface): the one-sided sum would bias sigma
         sigma_diff_out[i] = sd
-        if zeta > 0.0:
+        if wp.static(diffusion) and zeta > 0.0:
             if space.dim == 2:
                 Lm[2, 2] = 1.0
             inv = wp.identity(n=3, dtype=float)
@@ -393,3 +398,5 @@ def make_soil_momentum(dim3: bool):
 
 soil_momentum = make_soil_momentum(False)
 soil_momentum_3d = make_soil_momentum(True)
+soil_momentum_plain = make_soil_momentum(False, diffusion=False)
+soil_momentum_3d_plain = make_soil_momentum(True, diffusion=False)

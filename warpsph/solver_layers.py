@@ -333,7 +333,10 @@ class SoilLayerSolver(LayerSolver):
         if self.params.diffusion > 0.0:  # the pass reads last step's gradients and writes this step's
             for prev, cur in zip(b.stress_grad_prev[:m.dim], grads[:m.dim]):  # (z unused in 2-D)
                 wp.copy(prev, cur)
-        kernel = ks.soil_momentum_3d if m.dim == 3 else ks.soil_momentum
+        if self.params.diffusion > 0.0:
+            kernel = ks.soil_momentum_3d if m.dim == 3 else ks.soil_momentum
+        else:  # no stress diffusion: the variant without its sums (fewer registers on a GPU)
+            kernel = ks.soil_momentum_3d_plain if m.dim == 3 else ks.soil_momentum_plain
         wp.launch(kernel, dim=self.layer.count, device=m.device, block_dim=m.block_dim,
                   inputs=[m.space, self.plates, self.params, self.grid.id, self.walls(b), self.damping_on,
                           b.particle_position, b.particle_velocity, b.particle_density, b.particle_h,
