@@ -147,7 +147,12 @@ def measure(n_fluid, device, steps, repeat, case="water", graph=True, block_dim=
     for other in sim.solver.layers[1:]:  # per particle of all layers
         nm = other.name
         passes.update({f"{nm}_density": lambda o=other: o.density(st, st.dt),
-                       f"{nm}_momentum": lambda o=other: o.momentum(st)})
+                       f"{nm}_momentum": lambda o=other: o.momentum(st),
+                       f"{nm}_rest": lambda o=other: (o.kick_drift(st, st), o.build_grid(st), o.wall_ghosts(st),
+                                                      o.kick(st, sim.solver.stats, st.dt))})
+    for lay_s in sim.solver._shifted:  # pore-water shifting: its two passes and the grid rebuilt after them
+        passes[f"shift_{lay_s.name}"] = lambda o=lay_s: (o.shift(st, st.dt), o.build_grid(st))
+    passes["advance_time"] = lambda: sim.solver._advance_time(st, st)
     for cpl in sim.solver.couplings:  # one per pore fluid
         nm = cpl.water.name  # the pore fluid (water or air)
         passes.update({f"porosity_{nm}": lambda c=cpl: c.porosity(st),
@@ -166,6 +171,7 @@ def measure(n_fluid, device, steps, repeat, case="water", graph=True, block_dim=
             fn = lambda g=g: wp.capture_launch(g)  # noqa: PLW2901
         res["passes_ns_per_particle"][name] = timed(device, fn, steps, repeat) / n * 1e9
     st.dt = saved
+    res["untimed_ns_per_particle"] = res["ns_per_particle_step"] - sum(res["passes_ns_per_particle"].values())
     reorder = timed(device, lambda: sim.solver.reorder(st), max(steps // 10, 3), repeat)
     res["reorder_ms"] = reorder * 1e3
     return res
@@ -227,7 +233,8 @@ def main(argv=None):
     if args.case in ("coupled", "sheet-pile", "sheet-pile-air", "sheet-pile-3d"):
         for r in rows:
             print("passes ns per particle (of all layers):", json.dumps({k: round(v, 3) for k, v in
-                                                                       r["passes_ns_per_particle"].items()}))
+                                                                       r["passes_ns_per_particle"].items()}),
+                  f"; untimed (step - passes): {r['untimed_ns_per_particle']:.3f}")
     print("| particles | walls | ms/step | ns/particle-step | particle-steps/s | momentum ns/p | density (+stress) ns/p "
           "| grid build ns/p | reorder ms |")
     print("|---|---|---|---|---|---|---|---|---|")
