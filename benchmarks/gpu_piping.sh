@@ -13,7 +13,8 @@
 #   OUT=... bash benchmarks/gpu_piping.sh air       # three phases: critical head with air by ramp against the saturated
 #                                                   # sand, holds at 2.5 mm, air-escape at dx 5 / 2.5 mm, upward 2.5 mm
 #   OUT=... bash benchmarks/gpu_piping.sh ensemble  # the dense 0.020 m/s ramp at dx 5 mm: one plain run, six jittered (1e-4 dx)
-#   OUT=... bash benchmarks/gpu_piping.sh fine-ramps # both 0.020 m/s ramps at dx 1.25 mm, side by side
+#   OUT=... bash benchmarks/gpu_piping.sh fine-ramps # both 0.020 m/s ramps at dx 1.25 mm, side by side, in parts
+#                                                   # over several calls (checkpoints in $RAMPDIR; run it again)
 set -uo pipefail
 export PYTHONPATH=$HOME/warp-site:$PWD PYTHONUNBUFFERED=1 WARP_CACHE_PATH=$HOME/wc
 OUT=${OUT:-/tmp/out}; mkdir -p "$OUT/sweep"
@@ -171,12 +172,21 @@ case ${1:-sweep} in
     tar czf "$OUT/ensemble.tgz" -C "$OUT" sweep && rm -rf "$OUT/sweep" ;;
   fine-ramps)
     # the critical heads by the 0.020 m/s ramps at dx 1.25 mm (1.3e5 particles; session 25 had them at 2.5 mm:
-    # loose -0.95 %, dense +9.2 %), both side by side; G=--graph with warp >= 1.20
-    G=${RAMPGRAPH:-}
-    python3 benchmarks/piping_sweep.py hold sheet-pile-loose --dx 0.00125 --t-end 0.0005 --frames 1 $G --json "$OUT/sweep/warm.json" > "$OUT/sweep/warm.txt" 2>&1
-    s ramp_1p25mm_loose ramp sheet-pile-loose --dx 0.00125 --ramp-time 3 --h-start 0.19 --h-end 0.25 --frames 60 --stop 0.0006
-    s ramp_1p25mm_dense ramp sheet-pile-dense --dx 0.00125 --ramp-time 4 --h-start 0.22 --h-end 0.30 --frames 80 --stop 0.0006
+    # loose -0.95 %, dense +9.2 %). The dense ramp is ~650 s of the card, more than a call: each run writes a
+    # checkpoint after every frame in $RAMPDIR (kept while the machine stays warm), stops after WALL seconds, and
+    # the next call with this mode goes on from it (piping_sweep --resume). Repeat until both say they stopped.
+    G=${RAMPGRAPH:---graph}; R=${RAMPDIR:-$HOME/ramps}; mkdir -p "$R"
+    if ! ls "$R"/*.json > /dev/null 2>&1; then
+      python3 benchmarks/piping_sweep.py hold sheet-pile-loose --dx 0.00125 --t-end 0.0005 --frames 1 $G --json "$R/warm.json" > "$R/warm.txt" 2>&1
+      rm -f "$R/warm.json"
+    fi
+    r() { local name=$1; shift; local more=""; [ -f "$R/$name.json" ] && more=--resume
+          timeout "$T" python3 benchmarks/piping_sweep.py "$@" $G --json "$R/$name.json" --checkpoint \
+            --wall-limit "${WALL:-470}" $more >> "$R/$name.txt" 2>&1 & }
+    r ramp_1p25mm_loose ramp sheet-pile-loose --dx 0.00125 --ramp-time 3 --h-start 0.19 --h-end 0.25 --frames 60 --stop 0.0006
+    r ramp_1p25mm_dense ramp sheet-pile-dense --dx 0.00125 --ramp-time 4 --h-start 0.22 --h-end 0.30 --frames 80 --stop 0.0006
     wait
+    cp "$R"/*.json "$R"/*.txt "$OUT/sweep/"
     for f in "$OUT"/sweep/*.txt; do echo "$(basename "$f"): $(tail -n 1 "$f")"; done
     tar czf "$OUT/fine_ramps.tgz" -C "$OUT" sweep && rm -rf "$OUT/sweep" ;;
 esac

@@ -12,6 +12,15 @@ the scene's own) for --t-end. Every frame records t, H (the reservoirs' median h
 (their heads at the soil surface, reservoir.free_water_heads(at=T)), the prism heave, the largest soil
 displacement, the prism-base effective stress and pore head, the reservoirs' moved mass, the
 wall time and the step count.
+
+A run longer than one GPU call (a call's limit is 600 s) goes in parts: --checkpoint writes
+``<json>.ckpt.h5`` after every frame (warpsph.checkpoint: the whole state, atomically), --wall-limit S
+stops after the first frame past S seconds of this part, and --resume continues from the checkpoint
+with the same arguments, appending to the JSON. On the CPU the resumed series is the uninterrupted
+one bit for bit (tests/test_piping_sweep_resume.py).
+
+    python benchmarks/piping_sweep.py ramp sheet-pile-dense --dx 0.00125 --json d.json --checkpoint --wall-limit 540
+    python benchmarks/piping_sweep.py ramp sheet-pile-dense --dx 0.00125 --json d.json --checkpoint --wall-limit 540 --resume
 """
 
 from __future__ import annotations
@@ -19,13 +28,15 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import time
 
 import numpy as np
 import warp as wp
 
 import warpsph
-from warpsph.config import PORE_PRESSURE_GRADIENTS, rechecked
+from warpsph import checkpoint as ckp
+from warpsph.config import PORE_PRESSURE_GRADIENTS, rechecked, scene_to_toml
 from warpsph.piping import (PileGeometry, check_lattice, prism_base_head, prism_base_stress, prism_heave, ramp_plan,
                             ramp_scene, reference_or_nan, with_head)
 from warpsph.reservoir import free_water_heads
@@ -61,7 +72,15 @@ def main(argv=None):
                          "(Simulation.jitter; an ensemble member, e.g. 1e-4)")
     ap.add_argument("--seed", type=int, default=0, help="the jitter's seed")
     ap.add_argument("--json", required=True)
+    ap.add_argument("--checkpoint", action="store_true",
+                    help="write the state to <json>.ckpt.h5 after every frame (for --resume)")
+    ap.add_argument("--wall-limit", type=float, default=None,
+                    help="stop after the first frame past this many seconds of this invocation [s]")
+    ap.add_argument("--resume", action="store_true",
+                    help="continue the run in <json> from <json>.ckpt.h5 (the same arguments otherwise)")
     args = ap.parse_args(argv)
+    if args.wall_limit is not None and not (math.isfinite(args.wall_limit) and args.wall_limit >= 0.0):
+        ap.error(f"--wall-limit = {args.wall_limit}: must be a finite number of seconds >= 0")
     if not (math.isfinite(args.jitter) and 0.0 <= args.jitter < 0.5):
         ap.error(f"--jitter = {args.jitter}: must be >= 0 and < 0.5 (in units of dx)")
     wp.config.log_level = wp.LOG_WARNING
@@ -96,14 +115,23 @@ def main(argv=None):
     geom = PileGeometry.from_scene(sc)
     t0 = time.perf_counter()
     sim = Simulation(sc, args.device, graph=True if args.graph else False if args.direct else None)
-    if args.jitter:
+    ck_path = args.json + ckp.SUFFIX
+    prior = _resume(sim, sc, args, ck_path) if args.resume else None
+    if args.jitter and prior is None:
         sim.jitter("soil", args.jitter * dx, seed=args.seed)
     n_part = sum(len(v["position"]) for v in sim.frame().layers.values())
-    rec = dict(mode=args.mode, scene=args.scene, former_forms=args.former_forms, gradient=args.gradient, pore_shifting=sim.model.layers['water'].material.pore_shifting, dx=dx, permeability=sc.soil.permeability, reference=ref,
+    rec = prior or dict(mode=args.mode, scene=args.scene, former_forms=args.former_forms, gradient=args.gradient, pore_shifting=sim.model.layers['water'].material.pore_shifting, dx=dx, permeability=sc.soil.permeability, reference=ref,
                particles=n_part, device=args.device, jitter=args.jitter, seed=args.seed,
                gpu=wp.get_device(args.device).name, ramp_time=ramp_time,
                t=[], H=[], H_surface=[], heave=[], dmax=[], dmax_at=[], base_stress=[], base_head=[], moved=[], wall=[], steps=[])
-    for k in range(1, args.frames + 1):
+    done = len(rec["t"])
+    if rec["wall"]:  # the wall clock goes on from the part before
+        t0 -= rec["wall"][-1]
+    t_part = time.perf_counter()
+    if done and rec["heave"][-1] > stop:
+        print(f"{args.json}: the run had already stopped (heave {rec['heave'][-1] * 1e3:.3f} mm)")
+        return
+    for k in range(done + 1, args.frames + 1):
         t = sc.solver.t_end * k / args.frames
         sim.advance_to(t)
         fr = sim.frame()
@@ -123,13 +151,50 @@ def main(argv=None):
         rec["moved"].append(moved)  # mass moved by the reservoirs so far [kg]
         rec["wall"].append(time.perf_counter() - t0)
         rec["steps"].append(sim.state.step)
-        with open(args.json, "w") as fh:
-            json.dump(rec, fh)
+        if args.checkpoint:  # the state first: a JSON frame never lacks the checkpoint to go on from
+            ckp.write_checkpoint(sim, ck_path, ckp.RunPoint(out_dir=os.path.dirname(os.path.abspath(ck_path)),
+                                                            frame_count=k + 1, frames=args.frames,
+                                                            t_end=sc.solver.t_end, h5=False))
+        _write_json(args.json, rec)
         print(f"{args.scene} dx {dx:g} t {t:.3f} H {hu - hd:.4f} heave {heave * 1e3:.3f} mm "
               f"base sigma' {rec['base_stress'][-1]:.0f} Pa h_a/H {rec['base_head'][-1] / max(hu - hd, 1e-9):.3f} "
               f"wall {rec['wall'][-1]:.0f} s", flush=True)
         if heave > stop:
             break
+        if args.wall_limit is not None and time.perf_counter() - t_part > args.wall_limit:
+            print(f"{args.json}: stopped at t = {t:.3f} s after {time.perf_counter() - t_part:.0f} s "
+                  f"(--wall-limit); go on with --resume", flush=True)
+            break
+
+
+def _write_json(path: str, rec: dict) -> None:
+    tmp = path + ".tmp"
+    with open(tmp, "w") as fh:
+        json.dump(rec, fh)
+    os.replace(tmp, path)
+
+
+def _resume(sim, sc, args, ck_path: str):
+    """The record so far, with sim restored to the checkpoint at its last frame; SystemExit naming what
+    does not match (a missing file, another scene or other arguments, frames out of step)."""
+    for path in (args.json, ck_path):
+        if not os.path.exists(path):
+            raise SystemExit(f"--resume: {path} not found (write it with --checkpoint)")
+    with open(args.json) as fh:
+        rec = json.load(fh)
+    ck = ckp.read_checkpoint(ck_path)
+    if ck.scene_toml != scene_to_toml(sc):
+        raise SystemExit(f"--resume: {ck_path} holds another scene than these arguments build "
+                         "(scene, --dx and the other overrides must be the run's own)")
+    mine = dict(mode=args.mode, scene=args.scene, jitter=args.jitter, seed=args.seed)
+    theirs = {k: rec.get(k) for k in mine}
+    if theirs != mine:
+        raise SystemExit(f"--resume: {args.json} was written by {theirs}, not {mine}")
+    if ck.point.frames != args.frames or ck.point.frame_count != len(rec["t"]) + 1:
+        raise SystemExit(f"--resume: {ck_path} is at frame {ck.point.frame_count - 1} of {ck.point.frames}, "
+                         f"{args.json} at frame {len(rec['t'])} of --frames {args.frames}")
+    ckp.restore(sim, ck)
+    return rec
 
 
 if __name__ == "__main__":
