@@ -27,7 +27,7 @@ import struct
 REGCOUNT, FRAME_SIZE = 0x2F, 0x11  # EIATTR codes in .nv.info
 SVAL = 0x04  # record format: a value of `size` bytes follows the 4-byte header
 REGISTERS_PER_SM = 65536
-THREADS_PER_BLOCK = 256  # Warp's default block size
+THREADS_PER_BLOCK = 256  # Warp's default block size (warpsph launches at solver.block_dim, 128 by default)
 THREADS_PER_SM = 2048  # sm_90's resident-thread limit
 
 
@@ -76,11 +76,11 @@ def kernel_registers(module: str, arch: int = 90) -> dict[str, dict[str, int]]:
     return out
 
 
-def blocks_per_sm(registers: int) -> int:
-    """Resident blocks of THREADS_PER_BLOCK threads per SM as the registers allow (allocated in units of
+def blocks_per_sm(registers: int, threads: int = THREADS_PER_BLOCK) -> int:
+    """Resident blocks of ``threads`` threads per SM as the registers allow (allocated in units of
     8 per thread), at most the SM's 2,048 threads."""
     alloc = -(-max(registers, 1) // 8) * 8
-    return min(REGISTERS_PER_SM // (alloc * THREADS_PER_BLOCK), THREADS_PER_SM // THREADS_PER_BLOCK)
+    return min(REGISTERS_PER_SM // (alloc * threads), THREADS_PER_SM // threads)
 
 
 def main(argv=None):
@@ -88,10 +88,12 @@ def main(argv=None):
     ap.add_argument("modules", nargs="*", default=["kernels_water", "kernels_soil", "kernels_coupling"])
     ap.add_argument("--arch", type=int, default=90, help="SM architecture (90: H100/H200)")
     args = ap.parse_args(argv)
-    print("| module | kernel | registers | blocks of 256 per SM | stack frame [B] |\n|---|---|---|---|---|")
+    print("| module | kernel | registers | blocks of 256 per SM | resident warps at 128 (solver.block_dim's "
+          "default) | stack frame [B] |\n|---|---|---|---|---|---|")
     for m in args.modules:
         for k, a in sorted(kernel_registers(m, args.arch).items()):
-            print(f"| {m} | {k} | {a['registers']} | {blocks_per_sm(a['registers'])} | {a['frame_bytes']} |")
+            r = a["registers"]
+            print(f"| {m} | {k} | {r} | {blocks_per_sm(r)} | {4 * blocks_per_sm(r, 128)} | {a['frame_bytes']} |")
 
 
 if __name__ == "__main__":

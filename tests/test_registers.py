@@ -41,7 +41,10 @@ def regs(tool):
 
 
 def test_blocks_per_sm_closed_form(tool):
-    assert [tool.blocks_per_sm(r) for r in (32, 64, 94, 128, 129, 162, 255)] == [8, 4, 2, 2, 1, 1, 1]
+    regs = (32, 64, 94, 128, 129, 162, 255)
+    assert [tool.blocks_per_sm(r) for r in regs] == [8, 4, 2, 2, 1, 1, 1]
+    # at 128 threads (solver.block_dim's default): floor(65,536 / (ceil8(r) * 128)), at most 16 blocks
+    assert [tool.blocks_per_sm(r, 128) for r in regs] == [16, 8, 5, 4, 3, 3, 2]
 
 
 def test_water_passes_keep_two_blocks_per_sm(regs):
