@@ -128,8 +128,9 @@ def main(argv=None):
     if rec["wall"]:  # the wall clock goes on from the part before
         t0 -= rec["wall"][-1]
     t_part = time.perf_counter()
-    if done and rec["heave"][-1] > stop:
-        print(f"{args.json}: the run had already stopped (heave {rec['heave'][-1] * 1e3:.3f} mm)")
+    if done and (rec["heave"][-1] > stop or done == args.frames):
+        print(f"{args.json}: the run had already ended (t = {rec['t'][-1]:.3f} s, heave "
+              f"{rec['heave'][-1] * 1e3:.3f} mm)")
         return
     for k in range(done + 1, args.frames + 1):
         t = sc.solver.t_end * k / args.frames
@@ -151,26 +152,29 @@ def main(argv=None):
         rec["moved"].append(moved)  # mass moved by the reservoirs so far [kg]
         rec["wall"].append(time.perf_counter() - t0)
         rec["steps"].append(sim.state.step)
-        if args.checkpoint:  # the state first: a JSON frame never lacks the checkpoint to go on from
-            ckp.write_checkpoint(sim, ck_path, ckp.RunPoint(out_dir=os.path.dirname(os.path.abspath(ck_path)),
-                                                            frame_count=k + 1, frames=args.frames,
-                                                            t_end=sc.solver.t_end, h5=False))
-        _write_json(args.json, rec)
+        _write_json(args.json, rec, ck_path if args.checkpoint else None, sim,
+                    ckp.RunPoint(out_dir=os.path.dirname(os.path.abspath(ck_path)), frame_count=k + 1,
+                                 frames=args.frames, t_end=sc.solver.t_end, h5=False))
         print(f"{args.scene} dx {dx:g} t {t:.3f} H {hu - hd:.4f} heave {heave * 1e3:.3f} mm "
               f"base sigma' {rec['base_stress'][-1]:.0f} Pa h_a/H {rec['base_head'][-1] / max(hu - hd, 1e-9):.3f} "
               f"wall {rec['wall'][-1]:.0f} s", flush=True)
         if heave > stop:
             break
-        if args.wall_limit is not None and time.perf_counter() - t_part > args.wall_limit:
+        if k < args.frames and args.wall_limit is not None and time.perf_counter() - t_part > args.wall_limit:
             print(f"{args.json}: stopped at t = {t:.3f} s after {time.perf_counter() - t_part:.0f} s "
                   f"(--wall-limit); go on with --resume", flush=True)
             break
 
 
-def _write_json(path: str, rec: dict) -> None:
+def _write_json(path: str, rec: dict, ck_path=None, sim=None, point=None) -> None:
+    """The record to ``path``; with ``ck_path`` the checkpoint of the same frame too. Order: the record to
+    <json>.tmp, the checkpoint (atomic), then the rename, so that a kill at any moment leaves a checkpoint
+    and a record of the same frame (<json> or, between the last two, <json>.tmp: _resume takes either)."""
     tmp = path + ".tmp"
     with open(tmp, "w") as fh:
         json.dump(rec, fh)
+    if ck_path is not None:
+        ckp.write_checkpoint(sim, ck_path, point)
     os.replace(tmp, path)
 
 
@@ -180,12 +184,17 @@ def _resume(sim, sc, args, ck_path: str):
     for path in (args.json, ck_path):
         if not os.path.exists(path):
             raise SystemExit(f"--resume: {path} not found (write it with --checkpoint)")
-    with open(args.json) as fh:
-        rec = json.load(fh)
     ck = ckp.read_checkpoint(ck_path)
+    rec = None
+    for path in (args.json, args.json + ".tmp"):  # the record of the checkpoint's frame (see _write_json)
+        if os.path.exists(path):
+            with open(path) as fh:
+                rec = json.load(fh)
+            if len(rec["t"]) + 1 == ck.point.frame_count:
+                break
     if ck.scene_toml != scene_to_toml(sc):
         raise SystemExit(f"--resume: {ck_path} holds another scene than these arguments build "
-                         "(scene, --dx and the other overrides must be the run's own)")
+                         "(scene, --dx and the other overrides must be the run's own, and the code the same)")
     mine = dict(mode=args.mode, scene=args.scene, jitter=args.jitter, seed=args.seed)
     theirs = {k: rec.get(k) for k in mine}
     if theirs != mine:

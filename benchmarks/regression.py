@@ -30,13 +30,13 @@ def load(path: str = HISTORY) -> list:
 
 
 def last_recorded(history: list, case: str, device: str, particles: int, rel: float = 0.05, graph: bool = True,
-                  block_dim: int = 256):
+                  block_dim: int = 256, dtype: str = "fp32"):
     """The latest entry of ``case`` on ``device``, captured (``graph``) or not, at ``block_dim`` threads
-    per block (entries without the key: Warp's default 256), whose particle count is within ``rel`` of
-    ``particles``; None if there is none."""
+    per block (entries without the key: Warp's default 256) and in ``dtype`` (without the key: fp32),
+    whose particle count is within ``rel`` of ``particles``; None if there is none."""
     for e in reversed(history):
         if (e["case"] == case and e["device"] == device and e.get("graph", True) == graph
-                and e.get("block_dim", 256) == block_dim
+                and e.get("block_dim", 256) == block_dim and e.get("dtype", "fp32") == dtype
                 and abs(e["particles"] - particles) <= rel * particles):
             return e
     return None
@@ -49,7 +49,7 @@ def compare(rows: list, history: list, case: str, slower: float = 1.10) -> list[
     for r in rows:
         graph = r.get("graph", True)
         base = last_recorded(history, case, r["device"], r["particles"], graph=graph,
-                             block_dim=r.get("block_dim", 256))
+                             block_dim=r.get("block_dim", 256), dtype=r.get("dtype", "fp32"))
         head = (f"{case} {r['particles']:,} particles on {r['device']} ({'captured' if graph else 'direct'}): "
                 f"{r['step_ms']:.4g} ms/step")
         if base is None:
@@ -82,7 +82,7 @@ def record(rows: list, case: str, path: str = HISTORY, rev: str | None = None) -
     day = datetime.date.today().isoformat()
     for r in rows:
         hist.append({"case": case, "device": r["device"], "graph": bool(r.get("graph", True)),
-                     "block_dim": int(r.get("block_dim", 256)),
+                     "block_dim": int(r.get("block_dim", 256)), "dtype": r.get("dtype", "fp32"),
                      "particles": int(r["particles"]),
                      "step_ms": float(r["step_ms"]), "ns_per_particle_step": float(r["ns_per_particle_step"]),
                      "commit": rev, "date": day})

@@ -152,16 +152,18 @@ def measure(n_fluid, device, steps, repeat, case="water", graph=True, block_dim=
                                                       o.kick(st, sim.solver.stats, st.dt))})
     for lay_s in sim.solver._shifted:  # pore-water shifting: its two passes and the grid rebuilt after them
         passes[f"shift_{lay_s.name}"] = lambda o=lay_s: (o.shift(st, st.dt), o.build_grid(st))
-    passes["advance_time"] = lambda: sim.solver._advance_time(st, st)
     for cpl in sim.solver.couplings:  # one per pore fluid
         nm = cpl.water.name  # the pore fluid (water or air)
         passes.update({f"porosity_{nm}": lambda c=cpl: c.porosity(st),
                        f"coupling_{nm}": lambda c=cpl: c.forces(st, st.dt)})
+    if sim.solver.interface is not None:  # water-air: the cross-phase rate and force passes
+        passes["interface"] = lambda: (sim.solver.interface.rates(st), sim.solver.interface.forces(st))
+    passes["advance_time"] = lambda: sim.solver._advance_time(st, st)  # last: it writes the next dt into st.dt
     res = {"particles": n, "walls": nw, "dx": sc.solver.dx, "build_s": t_build, "step_ms": step * 1e3,
            "particle_steps_per_s": n / step, "ns_per_particle_step": step / n * 1e9, "passes_ns_per_particle": {},
            "block_dim": sim.model.block_dim, "dtype": "fp64" if st.dt.dtype == wp.float64 else "fp32"}
     zero = wp.zeros(1, dtype=st.dt.dtype, device=device)  # float64 in the float64 build
-    saved = st.dt
+    saved, time_saved = st.dt, wp.clone(st.time)
     st.dt = zero  # passes timed at dt = 0 so the state does not drift while they repeat
     for name, fn in passes.items():
         if wp.get_device(device).is_cuda:  # each pass captured alone and replayed
@@ -171,6 +173,7 @@ def measure(n_fluid, device, steps, repeat, case="water", graph=True, block_dim=
             fn = lambda g=g: wp.capture_launch(g)  # noqa: PLW2901
         res["passes_ns_per_particle"][name] = timed(device, fn, steps, repeat) / n * 1e9
     st.dt = saved
+    wp.copy(st.time, time_saved)  # the time update's replays advanced it
     res["untimed_ns_per_particle"] = res["ns_per_particle_step"] - sum(res["passes_ns_per_particle"].values())
     reorder = timed(device, lambda: sim.solver.reorder(st), max(steps // 10, 3), repeat)
     res["reorder_ms"] = reorder * 1e3
@@ -197,8 +200,9 @@ def main(argv=None):
                          "5 mm)")
     ap.add_argument("--direct", action="store_true", help="time direct launches, not the captured step")
     ap.add_argument("--block-dim", type=int, default=None,
-                    help="threads per block of every launch (Warp's default 256). The registers per thread do "
-                         "not change with it (benchmarks/registers.py), so a 129-168-register pass keeps 3 blocks "
+                    help="threads per block of every launch (default: the scene's solver.block_dim, 128). The "
+                         "registers per thread do not change with it (benchmarks/registers.py), so a 129-168-register "
+                         "pass keeps 3 blocks "
                          "of 128 (12 warps) per SM against 1 of 256 (8). Rows carry it and are compared only "
                          "with figures at the same block size")
     args = ap.parse_args(argv)

@@ -3,7 +3,8 @@
 A dx 1.25 mm ramp takes longer than one GPU call (600 s), so the run must stop after a frame and go on
 in the next call. On the CPU Warp runs kernels serially and a checkpoint holds the whole state, so the
 series resumed twice must equal the one run through, frame for frame and bit for bit (wall times
-aside); the step counts must match too. Resuming with other arguments must refuse, naming them."""
+aside); the step counts must match too, also where a kill fell between the checkpoint and the record.
+Resuming with other arguments must refuse, naming them."""
 
 from __future__ import annotations
 
@@ -35,6 +36,11 @@ def test_resumed_series_equals_the_uninterrupted_one(sweep, tmp_path):
     assert len(_series(parts)["t"]) == 1
     sweep.main(ARGS + ["--json", str(parts), "--checkpoint", "--wall-limit", "0", "--resume"])  # frame 2
     assert len(_series(parts)["t"]) == 2
+    # a kill between the checkpoint's write and the record's rename: the checkpoint is at frame 2, the
+    # record of frame 2 is in parts.json.tmp, parts.json still at frame 1; the resume must take the .tmp
+    two = json.loads(parts.read_text())
+    parts.with_name(parts.name + ".tmp").write_text(json.dumps(two))
+    parts.write_text(json.dumps({k: v[:1] if isinstance(v, list) and len(v) == 2 else v for k, v in two.items()}))
     sweep.main(ARGS + ["--json", str(parts), "--resume"])  # frame 3, the end
     a, b = _series(whole), _series(parts)
     assert len(a["t"]) == 3

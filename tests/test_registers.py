@@ -9,7 +9,7 @@ off at run time, still took registers, the likely cause (its GPU gain not yet me
 now specialised at compile time (kernels_water.make_water_momentum), which brings it to 94 registers.
 These tests keep it there, and keep the soil momentum's 2-D stack frame (local memory, spills
 included; kernels_soil.make_soil_momentum: 200 -> 32 bytes) from growing back. Session 26: the soil
-momentum without stress diffusion (zeta = 0, the piping scenes) is its own variant, 120 registers with
+momentum without stress diffusion (zeta = 0, the piping scenes) is its own variant, 122 registers with
 no stack frame against 255 with the diffusion's sums.
 """
 

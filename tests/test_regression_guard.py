@@ -38,6 +38,13 @@ def test_compares_with_the_latest_figure_of_the_same_card_case_and_size(reg, tmp
     reg.record([direct], "water", path, rev="eee")
     assert "ratio 1.000" in reg.compare([direct], reg.load(path), "water")[0]
     assert "bbb" in reg.compare([row(1_000_000, 1.8)], reg.load(path), "water")[0]  # captured: still bbb
+    # other block sizes and the float64 build are their own series (a 128-thread or fp64 row is never
+    # compared with the 256-thread float32 figures above)
+    for other in (dict(row(1_000_000, 1.7), block_dim=128), dict(row(1_000_000, 3.4), dtype="fp64")):
+        assert "no figure recorded" in reg.compare([other], reg.load(path), "water")[0]
+        reg.record([other], "water", path, rev="fff")
+        assert "ratio 1.000" in reg.compare([other], reg.load(path), "water")[0]
+    assert "bbb" in reg.compare([row(1_000_000, 1.8)], reg.load(path), "water")[0]
 
 
 def test_record_keeps_the_history_whole(reg, tmp_path):

@@ -98,8 +98,9 @@ class SolverConfig:
                                "model assumes Mach <= 0.1)", unit="m/s", ge=0.0)
     block_dim: int = param(BLOCK_DIM_DEFAULT, doc="GPU threads per block of every particle pass (a multiple of "
                            "32; the CPU ignores it). 128 keeps more warps resident than warp's 256 where a pass "
-                           "needs 160-255 registers a thread: the sheet-pile step 12 % faster on an H100 "
-                           "(benchmarks/RESULTS.md, session 26)", ge=32, le=1024)
+                           "needs up to 168 registers a thread (129-168: 12 warps per SM against 8; 94: 20 against "
+                           "16): the sheet-pile step 12 % faster on an H100 (benchmarks/RESULTS.md, session 26)",
+                           ge=32, le=1024)
 
     def validate(self, path):
         check_kernel(self.kernel, self.h_factor, path)

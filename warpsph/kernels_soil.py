@@ -299,8 +299,6 @@ def make_soil_momentum(dim3: bool, diffusion: bool = True):
         sd = wp.mat33(0.0)
         shep = (m / rhoi) * kernel_w(space, 0.0, hi)  # the particle's own share
         zeta = soil.diffusion * soil.c0
-        if wp.static(not diffusion):
-            zeta = 0.0
         sig_a = sigma[i]
         G0 = wp.mat33(0.0)
         G1 = wp.mat33(0.0)
@@ -330,21 +328,22 @@ def make_soil_momentum(dim3: bool, diffusion: bool = True):
                     fab = wp.pow(kernel_w(space, r, hab) * soil.inv_w_dx, soil.art_n)
                     T = T + fab * (ri + art[j])
                 a += m * (T * gw)
-                if wp.static(diffusion) and zeta > 0.0:
-                    xgw = wp.dot(d, gw) / (r2 + 0.01 * hab * hab)
-                    geo = (rhoi * wp.dot(soil.geo_gravity, d)) * soil.k0_tensor
-                    dtau = sig_a - sigma[j] + geo
-                    corr = 0.5 * ((gx[i] + gx[j]) * d[0] + (gy[i] + gy[j]) * d[1])
-                    if wp.static(dim3):
-                        corr += 0.5 * (gz[i] + gz[j]) * d[2]
-                    vb = m / rhoj
-                    sd += (zeta * hab * 2.0 * xgw * vb) * (dtau - corr)
-                    shep += vb * kernel_w(space, r, hab)
-                    G0 -= (vb * gw[0]) * dtau
-                    G1 -= (vb * gw[1]) * dtau
-                    if wp.static(dim3):
-                        G2 -= (vb * gw[2]) * dtau
-                    Lm -= vb * wp.outer(d, gw)
+                if wp.static(diffusion):  # dropped from the code of the _plain variants
+                    if zeta > 0.0:
+                        xgw = wp.dot(d, gw) / (r2 + 0.01 * hab * hab)
+                        geo = (rhoi * wp.dot(soil.geo_gravity, d)) * soil.k0_tensor
+                        dtau = sig_a - sigma[j] + geo
+                        corr = 0.5 * ((gx[i] + gx[j]) * d[0] + (gy[i] + gy[j]) * d[1])
+                        if wp.static(dim3):
+                            corr += 0.5 * (gz[i] + gz[j]) * d[2]
+                        vb = m / rhoj
+                        sd += (zeta * hab * 2.0 * xgw * vb) * (dtau - corr)
+                        shep += vb * kernel_w(space, r, hab)
+                        G0 -= (vb * gw[0]) * dtau
+                        G1 -= (vb * gw[1]) * dtau
+                        if wp.static(dim3):
+                            G2 -= (vb * gw[2]) * dtau
+                        Lm -= vb * wp.outer(d, gw)
             if walls_near(walls, q):
                 for w in wp.hash_grid_query(walls.grid, q, space.radius):
                     d = q - walls.position[w]
@@ -361,37 +360,39 @@ def make_soil_momentum(dim3: bool, diffusion: bool = True):
                         mu_ab = hab * vr / (r2 + 0.01 * hab * hab)
                         T = T + (soil.alpha * soil.c0 * mu_ab / (0.5 * (rhoi + rhow))) * wp.identity(n=3, dtype=float)
                     a += (rhow * walls.volume) * (T * gw)
-                    if wp.static(diffusion) and zeta > 0.0:
-                        r = wp.sqrt(r2)
-                        xgw = wp.dot(d, gw) / (r2 + 0.01 * hab * hab)
-                        geo = (rhoi * wp.dot(soil.geo_gravity, d)) * soil.k0_tensor
-                        dtau = sig_a - walls.stress[w] + geo
-                        corr = gx[i] * d[0] + gy[i] * d[1]  # a ghost carries the particle's gradient
-                        if wp.static(dim3):
-                            corr += gz[i] * d[2]
-                        vw = walls.volume
-                        sd += (zeta * hab * 2.0 * xgw * vw) * (dtau - corr)
-                        shep += vw * kernel_w(space, r, hab)
-                        G0 -= (vw * gw[0]) * dtau
-                        G1 -= (vw * gw[1]) * dtau
-                        if wp.static(dim3):
-                            G2 -= (vw * gw[2]) * dtau
-                        Lm -= vw * wp.outer(d, gw)
+                    if wp.static(diffusion):  # dropped from the code of the _plain variants
+                        if zeta > 0.0:
+                            r = wp.sqrt(r2)
+                            xgw = wp.dot(d, gw) / (r2 + 0.01 * hab * hab)
+                            geo = (rhoi * wp.dot(soil.geo_gravity, d)) * soil.k0_tensor
+                            dtau = sig_a - walls.stress[w] + geo
+                            corr = gx[i] * d[0] + gy[i] * d[1]  # a ghost carries the particle's gradient
+                            if wp.static(dim3):
+                                corr += gz[i] * d[2]
+                            vw = walls.volume
+                            sd += (zeta * hab * 2.0 * xgw * vw) * (dtau - corr)
+                            shep += vw * kernel_w(space, r, hab)
+                            G0 -= (vw * gw[0]) * dtau
+                            G1 -= (vw * gw[1]) * dtau
+                            if wp.static(dim3):
+                                G2 -= (vw * gw[2]) * dtau
+                            Lm -= vw * wp.outer(d, gw)
         acc_out[i] = a + soil.gravity - (soil.damping * damping_on[0]) * vi
         if shep < 0.95:
             sd = wp.mat33(0.0)  # truncated support (free surface): the one-sided sum would bias sigma
         sigma_diff_out[i] = sd
-        if wp.static(diffusion) and zeta > 0.0:
-            if space.dim == 2:
-                Lm[2, 2] = 1.0
-            inv = wp.identity(n=3, dtype=float)
-            if wp.abs(wp.determinant(Lm)) > 1.0e-3:
-                inv = wp.inverse(Lm)
-            # G_k = sum_l (L^-1)_lk G_l: grad_k of tau from the renormalised kernel gradient L^-1 grad W
-            gx_out[i] = inv[0, 0] * G0 + inv[1, 0] * G1 + inv[2, 0] * G2
-            gy_out[i] = inv[0, 1] * G0 + inv[1, 1] * G1 + inv[2, 1] * G2
-            if space.dim == 3:  # (in 2-D the z gradient stays zero and is not read)
-                gz_out[i] = inv[0, 2] * G0 + inv[1, 2] * G1 + inv[2, 2] * G2
+        if wp.static(diffusion):  # dropped from the code of the _plain variants
+            if zeta > 0.0:
+                if space.dim == 2:
+                    Lm[2, 2] = 1.0
+                inv = wp.identity(n=3, dtype=float)
+                if wp.abs(wp.determinant(Lm)) > 1.0e-3:
+                    inv = wp.inverse(Lm)
+                # G_k = sum_l (L^-1)_lk G_l: grad_k of tau from the renormalised kernel gradient L^-1 grad W
+                gx_out[i] = inv[0, 0] * G0 + inv[1, 0] * G1 + inv[2, 0] * G2
+                gy_out[i] = inv[0, 1] * G0 + inv[1, 1] * G1 + inv[2, 1] * G2
+                if space.dim == 3:  # (in 2-D the z gradient stays zero and is not read)
+                    gz_out[i] = inv[0, 2] * G0 + inv[1, 2] * G1 + inv[2, 2] * G2
 
     return _soil_momentum
 

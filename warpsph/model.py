@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import warp as wp
 
+from .config import BLOCK_DIM_DEFAULT
 from .kernels_space import Plates, Space
 
 PHASE_WALL, PHASE_WATER, PHASE_SOIL, PHASE_AIR = 0, 1, 2, 3
@@ -94,7 +95,7 @@ class Model:
     layer_walls: dict[str, WallModel] = field(default_factory=dict)
     layer_plates: dict[str, Plates] = field(default_factory=dict)
     layer_guards: dict[str, Plates] = field(default_factory=dict)
-    block_dim: int = 128  # GPU threads per block of every launch (solver.block_dim; the CPU ignores it)
+    block_dim: int = BLOCK_DIM_DEFAULT  # GPU threads per block of every launch (the Solver sets solver.block_dim)
 
     def walls_of(self, layer: str) -> WallModel:
         return self.layer_walls.get(layer, self.walls)

@@ -179,7 +179,6 @@ class Simulation:
         self.scene = scene
         self.device = resolve_device(device)
         self.model = builder_from_scene(scene).finalize(self.device)
-        self.model.block_dim = scene.solver.block_dim
         self.solver = Solver(self.model, scene.solver)
         self._check_fixed_dt_host()  # before any kernel runs; the force limit is checked after initialize
         self.state = self.model.state()

@@ -56,6 +56,7 @@ class Solver:
     def __init__(self, model: Model, config: SolverConfig):
         self.model = model
         self.config = config
+        model.block_dim = config.block_dim  # GPU threads per block of every launch on this model
         self.layers = []
         kinds = {PHASE_WATER: WaterLayerSolver, PHASE_AIR: WaterLayerSolver, PHASE_SOIL: SoilLayerSolver}
         for name, lm in model.layers.items():
