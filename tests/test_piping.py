@@ -284,6 +284,34 @@ def test_heave_onset_gradient_reads_the_line_at_the_crossing():
     assert all(v != v for v in heave_onset_gradient(t, i, np.zeros_like(t), 5e-4))  # never crossed: nan
 
 
+def test_local_onset_reading_follows_a_gradient_that_levels_off():
+    """Upward seepage's gradient rises with the ramp and then levels off as the column loosens (0.01 s
+    frames, session 26). On i = 0.34 t up to 2.5 s, flat at 0.85 after, with frame scatter s.d. 0.01 and
+    the heave crossing at 2.6 s: the local reading (a line through the frames within 0.1 s of t_c) is
+    the plateau within four of its standard errors (~sigma/sqrt(20)), while the line through the whole
+    ramp from 0.3 s reads high by more than ten of its own. On a straight ramp both read the line's
+    value at t_c. So the local reading does not widen anything: it reads the gradient at onset where
+    the series bends, and the same value as the ramp line where it does not."""
+    from warpsph.piping import heave_onset_reading, local_onset_reading
+
+    rng = np.random.default_rng(7)
+    t = np.round(np.arange(1, 301) * 0.01, 10)
+    bent = np.minimum(0.34 * t, 0.85) + rng.normal(0.0, 0.01, t.size)
+    heave = np.where(t < 2.5, 0.0, 5e-4 * (t - 2.5) / 0.1)  # 0.5 mm at t = 2.6 s
+    tc, i_local, se_local = local_onset_reading(t, bent, heave, 5e-4)
+    assert tc == pytest.approx(2.6, abs=1e-9)
+    assert 0.0 < se_local < 0.01
+    assert abs(i_local - 0.85) < 4 * se_local
+    _, i_ramp, se_ramp = heave_onset_reading(t, bent, heave, 5e-4)
+    assert i_ramp - 0.85 > 10 * se_ramp  # the ramp line extrapolates past the bend
+    straight = 0.34 * t + rng.normal(0.0, 0.01, t.size)
+    _, i1, se1 = local_onset_reading(t, straight, heave, 5e-4)
+    _, i2, se2 = heave_onset_reading(t, straight, heave, 5e-4)
+    assert abs(i1 - 0.34 * 2.6) < 4 * se1 and abs(i2 - 0.34 * 2.6) < 4 * se2
+    assert np.isnan(local_onset_reading(t[:261], bent[:261], heave[:261], 5e-4, window=0.0)[1])  # < 4 frames
+    assert all(v != v for v in local_onset_reading(t, bent, np.zeros_like(t), 5e-4))  # never crossed
+
+
 def test_heave_onset_gradient_uses_every_frame_when_the_onset_is_early():
     """An onset within 0.3 s of the ramp's start leaves fewer than four frames past t_min: the
     line then goes through every frame up to the crossing frame, and no later one. (Before, the

@@ -339,6 +339,26 @@ def heave_onset_reading(times, gradients, heaves, threshold: float, t_min: float
     return (tc, *fitted_line([times[j] for j in late], [gradients[j] for j in late], tc))
 
 
+def local_onset_reading(times, values, heaves, threshold: float, window: float = 0.1
+                        ) -> tuple[float, float, float]:
+    """Onset of heave read locally: (t_c, value, se) with t_c as in :func:`heave_onset_reading` and the
+    value at t_c of a least-squares line (:func:`fitted_line`) through the frames within ``window``
+    seconds of t_c on either side. Use it where the measured quantity is a response, not the imposed
+    ramp: in upward seepage the gradient across the column stops rising as the column loosens (0.01 s
+    frames, benchmarks/RESULTS.md session 26: the slope of e = 0.9's gradient falls from 0.34/s over the
+    ramp to 0.29/s after 2 s), so a line through the whole ramp extrapolates its early slope past the
+    bend and reads high, where the gradient the soil carries at onset is the one near t_c. Needs frames
+    after the crossing; (t_c, nan, nan) with fewer than four frames in the window, (nan, nan, nan) if the
+    heave never crosses."""
+    k, tc = crossing_time(times, heaves, threshold)
+    if k < 0:
+        return math.nan, math.nan, math.nan
+    near = [j for j in range(len(times)) if abs(times[j] - tc) <= window and math.isfinite(values[j])]
+    if len(near) < 4:
+        return tc, math.nan, math.nan
+    return (tc, *fitted_line([times[j] for j in near], [values[j] for j in near], tc))
+
+
 def fitted_line(times, values, t: float) -> tuple[float, float]:
     """(value, standard error) at time t of the least-squares line through the finite (time,
     value) pairs (:func:`fitted_head`). The error is the residuals' s = sqrt(sum r^2/(n - 2))
