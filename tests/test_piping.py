@@ -381,9 +381,11 @@ def test_critical_head_reads_the_head_at_the_interpolated_crossing(monkeypatch):
 
 @pytest.mark.parametrize("kw,match", [(dict(heave_threshold=0.0), "heave_threshold"),
                                       (dict(heave_threshold=-1e-3), "heave_threshold"),
-                                      (dict(stop_factor=0.5), "stop_factor")])
+                                      (dict(stop_factor=0.5), "stop_factor"),
+                                      (dict(local_window=0.0), "local_window")])
 def test_upward_seepage_onset_rejects_bad_criteria(kw, match):
-    """A threshold that is not positive, or a stop before the onset, is an error before any run."""
+    """A threshold that is not positive, a stop before the onset, or an empty window about it is an error
+    before any run."""
     from warpsph.piping import upward_seepage_onset
 
     with pytest.raises(warpsph.params.ConfigError, match=match):

@@ -609,17 +609,25 @@ class UpwardSeepageResult:
     # over its height at rest (Terzaghi's i_c is this force balance: gamma_w Delta h = gamma' L)
     overall_gradients: list = dc_field(default_factory=list)
     overall_by_heave: float = math.nan  # Delta h / L (line fit) when the top heaves past heave_threshold
+    # the same two read near the onset (local_onset_reading: within local_window of it), the gradient the
+    # column carries when it heaves; the line through the ramp reads high where the gradient levels off
+    local_by_heave: float = math.nan
+    overall_local_by_heave: float = math.nan
+    local_window: float = math.nan  # [s]
 
     def text(self) -> str:
         ic = self.critical_gradient
-        return (f"onset of heave (top > {self.heave_threshold * 1e3:.3g} mm) at i = {self.onset_by_heave:.4g}, "
-                f"error {self.onset_by_heave / ic - 1.0:+.2%} (across the column Delta h / L = "
-                f"{self.overall_by_heave:.4g}, {self.overall_by_heave / ic - 1.0:+.2%}); mean effective stress 0 at i = "
-                f"{self.onset_gradient:.4g}; i_c = (G_s - 1)/(1 + e) = {ic:.4g}")
+        return (f"onset of heave (top > {self.heave_threshold * 1e3:.3g} mm), read within {self.local_window:.3g} s "
+                f"of it: across the column Delta h / L = {self.overall_local_by_heave:.4g}, error "
+                f"{self.overall_local_by_heave / ic - 1.0:+.2%} (in the pore water i = {self.local_by_heave:.4g}, "
+                f"{self.local_by_heave / ic - 1.0:+.2%}); off the line through the ramp: i = "
+                f"{self.onset_by_heave:.4g} ({self.onset_by_heave / ic - 1.0:+.2%}), Delta h / L = "
+                f"{self.overall_by_heave:.4g} ({self.overall_by_heave / ic - 1.0:+.2%}); mean effective stress 0 "
+                f"at i = {self.onset_gradient:.4g}; i_c = (G_s - 1)/(1 + e) = {ic:.4g}")
 
 
-def upward_seepage_onset(scene, device=None, progress=None, heave_threshold=None, stop_factor=4.0
-                         ) -> UpwardSeepageResult:
+def upward_seepage_onset(scene, device=None, progress=None, heave_threshold=None, stop_factor=4.0,
+                         local_window=None) -> UpwardSeepageResult:
     """Run an upward-seepage scene (a soil column over a screen, reservoirs ramping H) and find the
     gradient at the onset of heave, by two criteria: the column's top heaves past
     ``heave_threshold`` (default L/200), and the column's mean effective vertical stress vanishes.
@@ -633,7 +641,10 @@ def upward_seepage_onset(scene, device=None, progress=None, heave_threshold=None
     scatters frame to frame (~0.1 at dx 5 mm), so the heave onset reads i off a line through
     the gradients of the frames from 0.3 s (all frames where fewer than four lie past it) to the
     crossing, at the crossing time interpolated
-    between frames (:func:`heave_onset_gradient`). The
+    between frames (:func:`heave_onset_gradient`), and off a line through the frames within
+    ``local_window`` of the crossing (:func:`local_onset_reading`; default the larger of 0.1 s and
+    three frame intervals): the gradient levels off as the column loosens, so the ramp line reads
+    high there (benchmarks/RESULTS.md, session 26) and the local reading is the onset's. The
     run stops once the heave passes ``stop_factor`` x the threshold (or at the scene's end);
     the stress criterion is reported if it was met by then (nan otherwise)."""
     from .simulation import Simulation  # noqa: PLC0415
@@ -643,6 +654,9 @@ def upward_seepage_onset(scene, device=None, progress=None, heave_threshold=None
     thr = 0.005 * (soil.hi[1] - soil.lo[1]) if heave_threshold is None else float(heave_threshold)
     if not thr > 0.0:
         raise ConfigError(f"heave_threshold = {heave_threshold!r} [m]: must be > 0")
+    if local_window is not None and not local_window > 0.0:
+        raise ConfigError(f"local_window = {local_window!r} [s]: must be > 0 (half-width of the window about the "
+                          "onset)")
     if not stop_factor >= 1.0:
         raise ConfigError(f"stop_factor = {stop_factor!r}: must be >= 1 (the run stops past stop_factor x "
                           "the threshold)")
@@ -690,4 +704,8 @@ def upward_seepage_onset(scene, device=None, progress=None, heave_threshold=None
             out.overall_by_heave = heave_onset_gradient(out.times, out.overall_gradients, out.heaves, thr)[1]
         if out.heaves[-1] > stop_factor * thr and not math.isnan(out.onset_by_heave):
             break
+    out.local_window = (max(0.1, 3.0 * scene.solver.t_end / n) if local_window is None else float(local_window))
+    out.local_by_heave = local_onset_reading(out.times, out.gradients, out.heaves, thr, out.local_window)[1]
+    out.overall_local_by_heave = local_onset_reading(out.times, out.overall_gradients, out.heaves, thr,
+                                                     out.local_window)[1]
     return out
