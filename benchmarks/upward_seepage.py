@@ -34,10 +34,11 @@ def main(argv=None):
     ap.add_argument("--heave", type=float, default=5e-4, help="second criterion: onset when the column's top "
                     "heaves past this [m] (default 0.5 mm = L/200); i read off a line through the measured "
                     "gradients after 0.3 s, and off a line through the frames within --window of the onset")
-    ap.add_argument("--window", type=float, default=0.1, help="half-width of the local reading's window [s] "
-                    "(piping.local_onset_reading; use frames of 0.01 s: --frames 100 per second of ramp)")
+    ap.add_argument("--window", type=float, default=None, help="half-width of the local reading's window [s] "
+                    "(piping.local_onset_reading; default max(0.1 s, 3 frames); use frames of 0.01 s: --frames 100 "
+                    "per second of ramp)")
     args = ap.parse_args(argv)
-    if not args.window > 0.0:
+    if args.window is not None and not args.window > 0.0:
         ap.error(f"--window = {args.window}: must be > 0 seconds")
     wp.config.log_level = wp.LOG_WARNING
     rows = []
@@ -65,7 +66,8 @@ def main(argv=None):
 
         status, onset = "ok", float("nan")
         try:
-            r = upward_seepage_onset(sc, args.device, progress=show, heave_threshold=args.heave)
+            r = upward_seepage_onset(sc, args.device, progress=show, heave_threshold=args.heave,
+                                     local_window=args.window)
             onset, i_c = r.onset_gradient, r.critical_gradient
             print(r.text(), flush=True)
         except InstabilityError as exc:  # e.g. a splash out of the domain late in the ramp: keep the series
@@ -75,20 +77,20 @@ def main(argv=None):
         # the library's rule on the series kept by `show`, also for a run stopped by the guard
         tc, i_heave, se_heave = heave_onset_reading(series["t"], series["i"], series["heave"], args.heave)
         _, i_across, se_across = heave_onset_reading(series["t"], series["i_across"], series["heave"], args.heave)
-        # the gradient near the onset itself (it levels off as the column loosens: piping.local_onset_reading)
-        _, i_loc, se_loc = local_onset_reading(series["t"], series["i"], series["heave"], args.heave, args.window)
-        _, a_loc, se_aloc = local_onset_reading(series["t"], series["i_across"], series["heave"], args.heave,
-                                                args.window)
+        # the gradient near the onset itself (piping.local_onset_reading), with the library's window
+        window = args.window if args.window is not None else max(0.1, 3.0 * sc.solver.t_end / sc.output.frames)
+        _, i_loc, se_loc = local_onset_reading(series["t"], series["i"], series["heave"], args.heave, window)
+        _, a_loc, se_aloc = local_onset_reading(series["t"], series["i_across"], series["heave"], args.heave, window)
         print(f"e {e}: heave > {args.heave * 1e3:g} mm at t = {tc:.3f} s, "
               f"i = {i_heave:.4g} in the pore water, {i_across:.4g} across the column (fitted; i_c = {i_c:.4g}, "
               f"errors {i_heave / i_c - 1:+.1%} +- {se_heave / i_c:.1%}, {i_across / i_c - 1:+.1%} +- "
               f"{se_across / i_c:.1%}, the line's standard errors)", flush=True)
-        print(f"e {e}: read within {args.window:g} s of the onset: i = {i_loc:.4g} in the pore water "
+        print(f"e {e}: read within {window:g} s of the onset: i = {i_loc:.4g} in the pore water "
               f"({i_loc / i_c - 1:+.1%} +- {se_loc / i_c:.1%}), {a_loc:.4g} across the column "
               f"({a_loc / i_c - 1:+.1%} +- {se_aloc / i_c:.1%})", flush=True)
         rows.append(dict(e=e, dx=args.dx, ramp=args.ramp, pore_shifting=sc.water.resolved(True).pore_shifting, onset=onset, onset_by_heave=i_heave,
                          across_by_heave=i_across, i_c=i_c, status=status, se_by_heave=se_heave,
-                         se_across_by_heave=se_across, window=args.window, local_by_heave=i_loc, se_local=se_loc,
+                         se_across_by_heave=se_across, window=window, local_by_heave=i_loc, se_local=se_loc,
                          local_across=a_loc, se_local_across=se_aloc,
                          wall_s=time.perf_counter() - t0, series=series))
         if args.out:

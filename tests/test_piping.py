@@ -312,6 +312,30 @@ def test_local_onset_reading_follows_a_gradient_that_levels_off():
     assert all(v != v for v in local_onset_reading(t, bent, np.zeros_like(t), 5e-4))  # never crossed
 
 
+def test_local_onset_reading_uses_the_frames_on_both_sides_within_the_window():
+    """Noise-free and exact: a gradient that rises at 0.34 /s to the onset and falls at 0.5 /s after it, with
+    frames just outside the window set to 100. The reading must be the least-squares line through exactly the
+    frames within w of t_c on both sides (brute force with numpy), which neither side alone, a plain mean, nor
+    a wider window gives; three frames in the window give nan."""
+    from warpsph.piping import local_onset_reading
+
+    t = np.round(np.arange(1, 301) * 0.01, 10)
+    tc = 2.6035  # between frames, so the window is not symmetric about t_c (there a line's value is the mean)
+    y = np.where(t <= tc, 0.34 * t, 0.34 * tc - 0.5 * (t - tc))
+    w = 0.105  # no frame sits on the window's edge
+    near = np.abs(t - tc) <= w
+    y[(np.abs(t - tc) > w) & (np.abs(t - tc) <= w + 0.025)] = 100.0  # the next frames each side
+    heave = np.where(t < 2.5, 0.0, 5e-4 * (t - 2.5) / (tc - 2.5))  # crosses 0.5 mm at t_c
+    got = local_onset_reading(t, y, heave, 5e-4, window=w)
+    expected = np.polyval(np.polyfit(t[near], y[near], 1), tc)
+    assert got[0] == pytest.approx(tc, abs=1e-12)
+    assert got[1] == pytest.approx(expected, abs=1e-12)
+    for wrong in (np.mean(y[near]), np.polyval(np.polyfit(t[near & (t <= tc)], y[near & (t <= tc)], 1), tc),
+                  np.polyval(np.polyfit(t[near & (t >= tc)], y[near & (t >= tc)], 1), tc)):
+        assert abs(wrong - got[1]) > 1e-5
+    assert np.isnan(local_onset_reading(t, y, heave, 5e-4, window=0.015)[1])  # 3 frames: 2.59, 2.60, 2.61
+
+
 def test_heave_onset_gradient_uses_every_frame_when_the_onset_is_early():
     """An onset within 0.3 s of the ramp's start leaves fewer than four frames past t_min: the
     line then goes through every frame up to the crossing frame, and no later one. (Before, the
