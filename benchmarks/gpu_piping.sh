@@ -175,7 +175,7 @@ case ${1:-sweep} in
     # loose -0.95 %, dense +9.2 %). The dense ramp is ~650 s of the card, more than a call: each run writes a
     # checkpoint after every frame in $RAMPDIR (kept while the machine stays warm), stops after WALL seconds, and
     # the next call with this mode goes on from it (piping_sweep --resume). Repeat until both say they stopped.
-    G=${RAMPGRAPH:---graph}; R=${RAMPDIR:-$HOME/ramps}; mkdir -p "$R"
+    G=${RAMPGRAPH---graph}; R=${RAMPDIR:-$HOME/ramps}; mkdir -p "$R"  # RAMPGRAPH= (empty): default launches
     if ! ls "$R"/*.json > /dev/null 2>&1; then
       python3 benchmarks/piping_sweep.py hold sheet-pile-loose --dx 0.00125 --t-end 0.0005 --frames 1 $G --json "$R/warm.json" > "$R/warm.txt" 2>&1
       rm -f "$R/warm.json"

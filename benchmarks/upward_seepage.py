@@ -14,7 +14,7 @@ import warp as wp
 
 import warpsph
 from warpsph.config import PORE_PRESSURE_GRADIENTS, rechecked
-from warpsph.piping import heave_onset_reading, local_onset_reading, upward_seepage_onset
+from warpsph.piping import default_local_window, heave_onset_reading, local_onset_reading, upward_seepage_onset
 from warpsph.solver import InstabilityError
 
 
@@ -78,7 +78,7 @@ def main(argv=None):
         tc, i_heave, se_heave = heave_onset_reading(series["t"], series["i"], series["heave"], args.heave)
         _, i_across, se_across = heave_onset_reading(series["t"], series["i_across"], series["heave"], args.heave)
         # the gradient near the onset itself (piping.local_onset_reading), with the library's window
-        window = args.window if args.window is not None else max(0.1, 3.0 * sc.solver.t_end / sc.output.frames)
+        window = args.window if args.window is not None else default_local_window(sc.solver.t_end, sc.output.frames)
         _, i_loc, se_loc = local_onset_reading(series["t"], series["i"], series["heave"], args.heave, window)
         _, a_loc, se_aloc = local_onset_reading(series["t"], series["i_across"], series["heave"], args.heave, window)
         print(f"e {e}: heave > {args.heave * 1e3:g} mm at t = {tc:.3f} s, "

@@ -339,6 +339,12 @@ def heave_onset_reading(times, gradients, heaves, threshold: float, t_min: float
     return (tc, *fitted_line([times[j] for j in late], [gradients[j] for j in late], tc))
 
 
+def default_local_window(t_end: float, frames: int) -> float:
+    """local_onset_reading's window for a run of ``frames`` frames over ``t_end`` [s]: the larger of
+    0.1 s and three frame intervals (so that at least six frames fall within it)."""
+    return max(0.1, 3.0 * t_end / frames)
+
+
 def local_onset_reading(times, values, heaves, threshold: float, window: float = 0.1
                         ) -> tuple[float, float, float]:
     """Onset of heave read locally: (t_c, value, se) with t_c as in :func:`heave_onset_reading` and the
@@ -704,7 +710,7 @@ def upward_seepage_onset(scene, device=None, progress=None, heave_threshold=None
             out.overall_by_heave = heave_onset_gradient(out.times, out.overall_gradients, out.heaves, thr)[1]
         if out.heaves[-1] > stop_factor * thr and not math.isnan(out.onset_by_heave):
             break
-    out.local_window = (max(0.1, 3.0 * scene.solver.t_end / n) if local_window is None else float(local_window))
+    out.local_window = (default_local_window(scene.solver.t_end, n) if local_window is None else float(local_window))
     out.local_by_heave = local_onset_reading(out.times, out.gradients, out.heaves, thr, out.local_window)[1]
     out.overall_local_by_heave = local_onset_reading(out.times, out.overall_gradients, out.heaves, thr,
                                                      out.local_window)[1]
