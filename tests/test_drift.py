@@ -86,3 +86,41 @@ def test_density_increments_below_half_an_ulp_are_not_lost(device):
     lay.density_update(sim.state, sim.state.dt)
     assert np.all(ls.particle_density_residual.numpy() == 0.0)
     assert np.all(ls.particle_density.numpy() > 0.0)
+
+
+def test_shifts_below_half_an_ulp_are_not_lost(device):
+    """The pore-water shift (kernels_coupling.apply_shift) sums into the drift's remainder: a shift of 0.01-0.05
+    ulp a step moves the float32 position with the sum of the shifts (within one ulp; with the remainder far
+    below), where x += dr rounded every step never moves; a drift at rest afterwards keeps x + r."""
+    from warpsph import kernels_coupling as kcp
+
+    sc = warpsph.builtin_scene("hydrostatic")
+    sc.solver.dx = 0.1  # a coarse tank: only the shift kernel runs here
+    sim = Simulation(sc, device)
+    lay = sim.solver.layers[0]
+    ls = sim.state.layers[lay.name]
+    x0 = ls.particle_position.numpy().copy()
+    dr = np.array([2.0e-10, -7.0e-10, 0.0], np.float32)  # 0.013 and 0.047 ulp at 0.2 m
+    shift = wp.array(np.tile(dr, (len(x0), 1)), dtype=wp.vec3, device=device)
+    steps = 3000
+    for _ in range(steps):
+        wp.launch(kcp.apply_shift, dim=len(x0), device=device, inputs=[sim.model.space, lay.guards, shift],
+                  outputs=[ls.particle_position, ls.particle_position_residual])
+    x = ls.particle_position.numpy()
+    r = ls.particle_position_residual.numpy()
+    want = steps * dr[:2].astype(np.float64)  # 6e-7 and -2.1e-6 m
+    ulp = np.spacing(np.abs(x0[:, :2]).astype(np.float32)).astype(np.float64)
+    moved = x[:, :2].astype(np.float64) - x0[:, :2] + r[:, :2]
+    assert np.all(np.abs(moved - want) < 1e-3 * ulp + 1e-15)
+    assert np.all(np.abs(x[:, :2] - x0[:, :2] - want) <= ulp)
+    plain = x0[:, :2].copy()  # the uncompensated sum: no move where dr < ulp/2 (the test's reason)
+    for _ in range(50):
+        plain = (plain + dr[:2]).astype(np.float32)
+    low = np.abs(x0[:, 1]) >= 0.125
+    assert np.array_equal(plain[low, 1], x0[low, 1])
+    ls.particle_velocity.zero_()  # the next drift carries the remainder on: x + r is kept
+    ls.particle_acceleration.zero_()
+    sim.state.dt.fill_(2.5e-5)
+    lay.kick_drift(sim.state, sim.state)
+    x2, r2 = ls.particle_position.numpy(), ls.particle_position_residual.numpy()
+    assert np.all(np.abs(x2[:, :2].astype(np.float64) + r2[:, :2] - x[:, :2] - r[:, :2]) < 1e-3 * ulp + 1e-15)

@@ -446,11 +446,19 @@ def pore_water_shift(
 
 
 @wp.kernel
-def apply_shift(space: Space, guards: Plates, shift: wp.array(dtype=wp.vec3), x: wp.array(dtype=wp.vec3)):
-    """x_a += dr_a, unless the move crosses a wall face (the drift's guard)."""
+def apply_shift(space: Space, guards: Plates, shift: wp.array(dtype=wp.vec3), x: wp.array(dtype=wp.vec3),
+                res: wp.array(dtype=wp.vec3)):
+    """x_a += dr_a, unless the move crosses a wall face (the drift's guard), summed with the drift's
+    compensation (kernels_water.water_kick_drift; Kahan 1965, Dekker 1971): d = dr_a + r_a,
+    x_a' = fl(x_a + d), r_a' = d - (x_a' - x_a). The remainder r is the drift's own, so a shift below half
+    an ulp of the position is carried to the next drift instead of lost: slow pore water (k = 1e-5 m/s,
+    |v| ~ 1e-5 m/s) shifts by ~1e-12 m a step, 1e-4 of an ulp at 0.1 m (benchmarks/RESULTS.md, session
+    26: shifting on and off were bit-identical there). A cancelled move leaves x and r as they were."""
     i = wp.tid()
-    xn = x[i] + shift[i]
+    d = shift[i] + res[i]
+    xn = x[i] + d
     if guards.count > 0:
         if wp.length_sq(plate_crossed_normal(guards, x[i], xn)) > 0.0:
             return
+    res[i] = d - (xn - x[i])
     x[i] = wrap_periodic(space, xn)

@@ -146,7 +146,7 @@ class WaterLayerSolver(LayerSolver):
                           b.particle_mass, b.particle_porosity],
                   outputs=[self._shift])
         wp.launch(kcp.apply_shift, dim=self.layer.count, device=m.device, block_dim=m.block_dim,
-                  inputs=[m.space, self.guards, self._shift], outputs=[b.particle_position])
+                  inputs=[m.space, self.guards, self._shift], outputs=[b.particle_position, b.particle_position_residual])
 
     def time_step_limits(self) -> list[float]:
         mat = self.layer.material
