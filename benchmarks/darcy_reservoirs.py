@@ -3,6 +3,7 @@ discharge against k dh/L and the linearity of the head, for several k at one tim
 
     python benchmarks/darcy_reservoirs.py --device cpu [--k 1e-2 1e-3 1e-4 1e-5] [--t-end 1.2] [--former-forms] [--ramp-time 1]
         [--pore-shifting 2] [--dx 0.01 0.005 0.0025] [--kernel wendland-c2] [--h-factor 1.6]
+        [--jitter 1e-4 --seed S]
 
 --dx: a resolution series (each k at each dx; the time step scaled with dx from the scene's
 6e-5 s at 5 mm, the acoustic limit). The JSON rows carry ``case`` = "darcy-reservoirs", ``dx``,
@@ -47,9 +48,15 @@ def main(argv=None):
     ap.add_argument("--kernel", default=None, choices=KERNELS, help="solver.kernel (default: the scene's cubic)")
     ap.add_argument("--h-factor", type=float, default=None, help="solver.h_factor (default: the scene's)")
     ap.add_argument("--ramp-time", type=float, default=None, help="reservoir.ramp_time [s] (default: the scene's 0.2)")
+    ap.add_argument("--jitter", type=float, default=0.0,
+                    help="move every water particle by up to this many dx before the first step (Simulation.jitter; "
+                         "an ensemble member, e.g. 1e-4)")
+    ap.add_argument("--seed", type=int, default=0, help="the jitter's seed")
     ap.add_argument("--former-forms", action="store_true",
                     help="hydrostatic diffusion correction and symmetric grad p in soil (the defaults before session 7)")
     args = ap.parse_args(argv)
+    if not (np.isfinite(args.jitter) and 0.0 <= args.jitter < 0.5):
+        ap.error(f"--jitter = {args.jitter}: must be >= 0 and < 0.5 (in units of dx)")
     wp.config.log_level = wp.LOG_WARNING
     rows = []
     for k, dx in [(k, dx) for dx in args.dx for k in args.k]:
@@ -71,6 +78,8 @@ def main(argv=None):
             sc.solver.h_factor = args.h_factor
         sc = rechecked(sc)  # e.g. a negative --k: an error naming soil.permeability and its range
         sim = Simulation(sc, args.device)
+        if args.jitter:
+            sim.jitter("water", args.jitter * sc.solver.dx, seed=args.seed)
         t0 = time.perf_counter()
         series = []
         for j in range(1, args.frames + 1):
@@ -86,7 +95,7 @@ def main(argv=None):
         last = series[-max(1, args.frames // 4):]  # the last quarter: steady
         ratio = float(np.mean([m["q"] / m["q_ref"] for m in last]))
         rows.append(dict(case="darcy-reservoirs", device=args.device, dx=sc.solver.dx, flux_error=abs(ratio - 1.0),
-                         gradient=float(np.mean([m["i_col"] / m["i_total"] for m in last])), k=k, former_forms=args.former_forms, ramp_time=sc.reservoir.ramp_time, pore_shifting=sim.model.layers['water'].material.pore_shifting, kernel=sc.solver.kernel, h_factor=sc.solver.h_factor, dt=sc.solver.dt, steps=int(sim.state.step), wall_s=time.perf_counter() - t0,
+                         gradient=float(np.mean([m["i_col"] / m["i_total"] for m in last])), k=k, former_forms=args.former_forms, ramp_time=sc.reservoir.ramp_time, pore_shifting=sim.model.layers['water'].material.pore_shifting, kernel=sc.solver.kernel, h_factor=sc.solver.h_factor, jitter=args.jitter, seed=args.seed, dt=sc.solver.dt, steps=int(sim.state.step), wall_s=time.perf_counter() - t0,
                          ratio=ratio, series=series))
         print(f"k {k:g} dx {sc.solver.dx:g}: q / (k dh/L) = {ratio:.4f} over the last quarter ({sim.state.step} steps of "
               f"{sc.solver.dt:g} s, {rows[-1]['wall_s']:.0f} s)", flush=True)
