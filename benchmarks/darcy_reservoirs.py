@@ -12,6 +12,9 @@ scene's geometry is on a 2.5 mm grid (the sheet's gap 0.025 m, its face 0.0575 m
 1.25 mm. At 10 mm the column is 5 particles tall and the reservoirs do not hold their levels
 (dh/L 1.14, 0.36, 0.26 in the last three frames at k = 1e-3): not a usable resolution.
 
+--jitter J --seed S: an ensemble member; every water particle (the layer that flows here; piping_sweep.py
+jitters the soil) starts moved by an independent uniform offset of up to J dx per axis (Simulation.jitter).
+
 --former-forms: water.diffusion_correction = "hydrostatic" and water.pore_pressure_gradient =
 "symmetric", the forms before session 7 (the default with soil is renormalized / difference,
 docs/THEORY.md section 10).
@@ -57,6 +60,8 @@ def main(argv=None):
     args = ap.parse_args(argv)
     if not (np.isfinite(args.jitter) and 0.0 <= args.jitter < 0.5):
         ap.error(f"--jitter = {args.jitter}: must be >= 0 and < 0.5 (in units of dx)")
+    if args.seed < 0:
+        ap.error(f"--seed = {args.seed}: must be >= 0")
     wp.config.log_level = wp.LOG_WARNING
     rows = []
     for k, dx in [(k, dx) for dx in args.dx for k in args.k]:
@@ -95,7 +100,7 @@ def main(argv=None):
         last = series[-max(1, args.frames // 4):]  # the last quarter: steady
         ratio = float(np.mean([m["q"] / m["q_ref"] for m in last]))
         rows.append(dict(case="darcy-reservoirs", device=args.device, dx=sc.solver.dx, flux_error=abs(ratio - 1.0),
-                         gradient=float(np.mean([m["i_col"] / m["i_total"] for m in last])), k=k, former_forms=args.former_forms, ramp_time=sc.reservoir.ramp_time, pore_shifting=sim.model.layers['water'].material.pore_shifting, kernel=sc.solver.kernel, h_factor=sc.solver.h_factor, jitter=args.jitter, seed=args.seed, dt=sc.solver.dt, steps=int(sim.state.step), wall_s=time.perf_counter() - t0,
+                         gradient=float(np.mean([m["i_col"] / m["i_total"] for m in last])), k=k, former_forms=args.former_forms, ramp_time=sc.reservoir.ramp_time, pore_shifting=sim.model.layers['water'].material.pore_shifting, kernel=sc.solver.kernel, h_factor=sc.solver.h_factor, jitter=args.jitter, seed=args.seed if args.jitter else None, dt=sc.solver.dt, steps=int(sim.state.step), wall_s=time.perf_counter() - t0,
                          ratio=ratio, series=series))
         print(f"k {k:g} dx {sc.solver.dx:g}: q / (k dh/L) = {ratio:.4f} over the last quarter ({sim.state.step} steps of "
               f"{sc.solver.dt:g} s, {rows[-1]['wall_s']:.0f} s)", flush=True)

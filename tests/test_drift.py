@@ -14,12 +14,18 @@ import warpsph
 from warpsph.simulation import Simulation
 
 
-def _creep(device, v, steps):
+def _tank(device):
+    """A coarse hydrostatic tank (only the kernel under test runs on it): the simulation, its water layer's
+    solver and state."""
     sc = warpsph.builtin_scene("hydrostatic")
-    sc.solver.dx = 0.1  # a coarse tank: only the drift kernel runs here
+    sc.solver.dx = 0.1
     sim = Simulation(sc, device)
     lay = sim.solver.layers[0]
-    ls = sim.state.layers[lay.name]
+    return sim, lay, sim.state.layers[lay.name]
+
+
+def _creep(device, v, steps):
+    sim, lay, ls = _tank(device)
     x0 = ls.particle_position.numpy().copy()
     ls.particle_velocity.assign(np.tile(np.array(v, np.float32), (len(x0), 1)))
     ls.particle_acceleration.zero_()
@@ -57,11 +63,7 @@ def test_density_increments_below_half_an_ulp_are_not_lost(device):
     1000 kg/m^3 a float32 density has an ulp of 6.1e-5; a rate giving 0.1 ulp a step adds nothing when
     rho += dt drho/dt is rounded every step, while the compensated sum after N steps is N dt drho/dt to
     within one ulp of rho (and rho + r to far below). The floor clears the remainder."""
-    sc = warpsph.builtin_scene("hydrostatic")
-    sc.solver.dx = 0.1  # a coarse tank: only the density update runs here
-    sim = Simulation(sc, device)
-    lay = sim.solver.layers[0]
-    ls = sim.state.layers[lay.name]
+    sim, lay, ls = _tank(device)
     rho0 = np.full(ls.particle_density.shape, 1000.0, np.float32)
     ls.particle_density.assign(rho0)
     ulp = float(np.spacing(np.float32(1000.0)))  # 6.1e-5 kg/m^3
@@ -94,11 +96,7 @@ def test_shifts_below_half_an_ulp_are_not_lost(device):
     below), where x += dr rounded every step never moves; a drift at rest afterwards keeps x + r."""
     from warpsph import kernels_coupling as kcp
 
-    sc = warpsph.builtin_scene("hydrostatic")
-    sc.solver.dx = 0.1  # a coarse tank: only the shift kernel runs here
-    sim = Simulation(sc, device)
-    lay = sim.solver.layers[0]
-    ls = sim.state.layers[lay.name]
+    sim, lay, ls = _tank(device)
     x0 = ls.particle_position.numpy().copy()
     dr = np.array([2.0e-10, -7.0e-10, 0.0], np.float32)  # 0.013 and 0.047 ulp at 0.2 m
     shift = wp.array(np.tile(dr, (len(x0), 1)), dtype=wp.vec3, device=device)

@@ -10,7 +10,7 @@ from warpsph.piping import PileGeometry, prism_base_head, prism_heave, reference
 from warpsph.reservoir import free_water_heads
 from warpsph.simulation import Simulation
 
-T_END, FRAMES = 0.06, 6  # [s]: ~2,400 steps of the loose scene (its soil has the larger time step)
+T_END, FRAMES = 0.06, 6  # [s]: 1,627 steps of the loose scene, 2,359 of the dense (its stiffer soil: the smaller dt)
 G = 9.81
 
 
@@ -32,11 +32,14 @@ def _hold(name):
 
 
 def _elastic_heave(sc, geom, h_a: float) -> float:
-    """Bound on the heave of an elastic prism unloaded by the seepage [m]: the pore water's excess head
+    """Estimate of the heave of an elastic prism unloaded by the seepage [m] (the test's tolerance): the pore
+    water's excess head
     rises from 0 at the surface to h_a on the base (depth D), so the effective stress falls by
     gamma_w h_a y/D at depth y and the oedometric strain is that over M = E (1 - nu)/((1 + nu)(1 - 2 nu)):
     D gamma_w h_a/(2 M) in all. Twice that, for the overshoot of a load applied at once (an elastic bar
-    under a step load swings to twice its static displacement)."""
+    under a step load swings to twice its static displacement). Unloading the whole depth by gamma_w h_a with
+    Young's modulus instead of M would give 2.7 times more (the loose sand: 0.057 mm): the loose sand's
+    margin below is against this estimate, not a strict bound."""
     E, nu = sc.soil.youngs_modulus, sc.soil.poisson_ratio
     M = E * (1.0 - nu) / ((1.0 + nu) * (1.0 - 2.0 * nu))
     return 2.0 * geom.D * sc.water.density * G * h_a / (2.0 * M)
@@ -47,14 +50,17 @@ def test_loose_sand_heaves_where_dense_sand_holds_at_the_same_head():
     H = 0.22 m for 0.06 s. Terzaghi's prism method on the scene's own Laplace field gives critical heads of
     0.2016 and 0.2394 m, so H lies between them: the loose prism is lifted (the uplift exceeds its buoyant
     weight), the dense one holds.
-    - Dense: the prism's heave stays within the elastic bound of its unloading (_elastic_heave with the
+    - Dense: the prism's heave stays within the elastic estimate of its unloading (_elastic_heave with the
       largest measured h_a; ~0.008 mm; measured |heave| <= 0.004 mm);
-    - loose: the prism heaves more than three times its own elastic bound (3 x ~0.021 mm; measured 0.095 mm
-      at 0.06 s), rising in every frame from 0.02 s, and its largest displacement lies at the downstream face of
-      the pile, within D/2 of it (the tip's corner, where the seepage gradient is largest);
+    - loose: the prism heaves more than three times its own elastic estimate (3 x ~0.021 mm; measured
+      0.095 mm at 0.06 s), rising in every frame from 0.02 s and faster than the whole estimate a frame over
+      the last two (0.025 and 0.026 mm a frame), and its largest displacement lies at the downstream face of
+      the pile, within D/2 of it and D/4 of the tip's depth (the tip's corner, where the seepage gradient is
+      largest);
     - the measured head difference lies between the two critical heads in every frame after start-up.
-    Measured (benchmarks/RESULTS.md, session 27): loose 0.0035 ... 0.0945 mm over 0.01 ... 0.06 s; dense
-    -0.0036 ... -0.0005 mm. A failing coupling (no drag, no buoyancy, or drag of the wrong sign) moves both
+    Measured (benchmarks/RESULTS.md, session 27; code at 1420867): loose 0.0035 ... 0.0945 mm over 0.01 ... 0.06 s; dense
+    -0.0036 ... -0.0005 mm. All of it lies in the soil's damped start (soil.damping_time = 0.2 s), which slows
+    the loose prism's rise but does not lift the dense one. A failing coupling (no drag, no buoyancy, or drag of the wrong sign) moves both
     or neither."""
     loose, dense = {}, {}
     for name, rec in (("sheet-pile-loose", loose), ("sheet-pile-dense", dense)):
@@ -69,8 +75,9 @@ def test_loose_sand_heaves_where_dense_sand_holds_at_the_same_head():
     bound_loose = _elastic_heave(loose["sc"], loose["geom"], float(np.max(loose["h_a"])))
     assert loose["heave"][-1] > 3.0 * bound_loose, (loose["heave"], bound_loose)
     assert np.all(np.diff(loose["heave"][1:]) > 0.0), loose["heave"]
+    assert np.all(np.diff(loose["heave"][-3:]) > bound_loose), (loose["heave"], bound_loose)  # rising, not settling
     g, s = loose["geom"], loose["frame"].layers["soil"]
     u = np.linalg.norm(s["displacement"], axis=1)
     x, y = s["position"][int(u.argmax()), :2]
     face, dx = g.x_p + 0.5 * g.thickness, loose["sc"].solver.dx
-    assert face - dx <= x <= face + 0.5 * g.D and g.T - g.D - dx <= y <= g.T, (x, y)
+    assert face - dx <= x <= face + 0.5 * g.D and abs(y - (g.T - g.D)) <= 0.25 * g.D, (x, y)

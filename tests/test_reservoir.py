@@ -126,13 +126,18 @@ def test_moved_water_fills_the_lowest_columns():
     rho, p = wp.zeros(4, dtype=float, device="cpu"), wp.ones(4, dtype=float, device="cpu")
     counter, moved = wp.zeros(1, dtype=wp.int32, device="cpu"), wp.zeros(1, dtype=wp.float64, device="cpu")
     time = wp.zeros(1, dtype=wp.float64, device="cpu")
+    x_res, rho_res = wp.full(4, 1e-9, dtype=wp.vec3, device="cpu"), wp.full(4, 1e-5, dtype=float, device="cpu")
     wp.launch(kr.reservoir_transfer, dim=4, device="cpu",
-              inputs=[r, time, top, n, mass, order, counter, x, v, rho, p, acc, moved])
+              inputs=[r, time, top, n, mass, order, counter, x, v, rho, p, acc, x_res, rho_res, moved])
     xs = x.numpy()
     cols = np.floor(xs[:, 0] / r.dx).astype(int)
     moved_k = [k for k in range(4) if k != 2]
     assert counter.numpy()[0] == 3 and moved.numpy()[0] == pytest.approx(0.3)
     assert sorted(cols[moved_k].tolist()) == [1, 3, 4]  # the three lowest columns (order, cursor 2)
+    # a moved particle starts afresh: the remainders of its old position and density are cleared, the others kept
+    np.testing.assert_array_equal(x_res.numpy()[moved_k], 0.0)
+    np.testing.assert_array_equal(rho_res.numpy()[moved_k], 0.0)
+    assert np.all(x_res.numpy()[2] == np.float32(1e-9)) and rho_res.numpy()[2] == np.float32(1e-5)
     surf = top.numpy()
     for k in moved_k:
         c = cols[k]

@@ -46,7 +46,8 @@ def test_transfer_3d_against_a_reference_placement():
     counter, moved = wp.zeros(1, dtype=wp.int32, device="cpu"), wp.zeros(1, dtype=wp.float64, device="cpu")
     wp.launch(kr.reservoir_transfer, dim=k + 1, device="cpu",
               inputs=[r, wp.zeros(1, dtype=wp.float64, device="cpu"), top, n, mass, order, counter, x, v, rho, p,
-                      acc, moved])
+                      acc, wp.zeros(k + 1, dtype=wp.vec3, device="cpu"), wp.zeros(k + 1, dtype=float, device="cpu"),
+                      moved])
     assert counter.numpy()[0] == k and moved.numpy()[0] == pytest.approx(0.1 * k)
     ref = []
     grid = heights.reshape(2, 3)  # [cz, cx]

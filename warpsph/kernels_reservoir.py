@@ -100,12 +100,15 @@ def reservoir_transfer(
     rho: wp.array(dtype=float),
     p: wp.array(dtype=float),
     acc: wp.array(dtype=wp.vec3),
+    x_res: wp.array(dtype=wp.vec3),
+    rho_res: wp.array(dtype=float),
     moved: wp.array(dtype=wp.float64),
 ):
     """Free water above the downstream level goes to the lowest upstream columns (``order``,
     from reservoir_order; a second row over them when more particles move than there are
     columns), one dx above the surface there (at the column's x, and z in 3-D), at rest, at the free-surface density rho0 and
-    p = 0. moved[0] += its mass."""
+    p = 0, with the drift's and the density update's remainders (sub-ulp parts of the old position and
+    density, kernels_water) cleared. moved[0] += its mass."""
     i = wp.tid()
     xi = x[i]
     lvl = downstream_level(res, float(time[0]))
@@ -135,6 +138,8 @@ def reservoir_transfer(
     acc[i] = wp.vec3(0.0)
     rho[i] = res.rho0
     p[i] = 0.0
+    x_res[i] = wp.vec3(0.0)
+    rho_res[i] = 0.0
     wp.atomic_add(moved, 0, wp.float64(mass[i]))
 
 

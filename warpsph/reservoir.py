@@ -74,7 +74,8 @@ class Reservoirs:
         wp.launch(kr.reservoir_transfer, dim=n, device=dev, block_dim=self.model.block_dim,
                   inputs=[self.params, state.time, self._top, ls.particle_porosity, ls.particle_mass, self._order],
                   outputs=[self._count, ls.particle_position, ls.particle_velocity, ls.particle_density,
-                           ls.particle_pressure, ls.particle_acceleration, self.moved])
+                           ls.particle_pressure, ls.particle_acceleration, ls.particle_position_residual,
+                           ls.particle_density_residual, self.moved])
         wp.launch(kr.reservoir_advance_cursor, dim=1, device=dev, block_dim=self.model.block_dim,
                   inputs=[self.params, self._count], outputs=[self._cursor])
 
