@@ -8,6 +8,7 @@ drift's remainder r (Kahan summation) the sum after N steps is N dt v to within 
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import warp as wp
 
 import warpsph
@@ -122,3 +123,26 @@ def test_shifts_below_half_an_ulp_are_not_lost(device):
     lay.kick_drift(sim.state, sim.state)
     x2, r2 = ls.particle_position.numpy(), ls.particle_position_residual.numpy()
     assert np.all(np.abs(x2[:, :2].astype(np.float64) + r2[:, :2] - x[:, :2] - r[:, :2]) < 1e-3 * ulp + 1e-15)
+
+
+def test_a_shift_across_a_wall_face_is_cancelled_with_its_remainder_kept(device):
+    """apply_shift's guard: a shift that would carry a particle through the tank's floor (a box face) leaves its
+    position and its remainder as they were; the same shift upwards moves it."""
+    from warpsph import kernels_coupling as kcp
+
+    sim, lay, ls = _tank(device)
+    x0 = ls.particle_position.numpy().copy()
+    low = int(np.argmin(x0[:, 1]))  # the lowest water particle: its floor is y = 0
+    r0 = np.zeros_like(x0)
+    r0[:, 1] = 1e-9
+    ls.particle_position_residual.assign(r0)
+    dr = np.zeros_like(x0)
+    dr[low, 1] = -(x0[low, 1] + 0.01)  # to 1 cm below the floor
+    up = low - 1 if low else low + 1  # another particle, shifted up by 1 cm
+    dr[up, 1] = 0.01
+    wp.launch(kcp.apply_shift, dim=len(x0), device=device,
+              inputs=[sim.model.space, lay.guards, wp.array(dr, dtype=wp.vec3, device=device)],
+              outputs=[ls.particle_position, ls.particle_position_residual])
+    x, r = ls.particle_position.numpy(), ls.particle_position_residual.numpy()
+    assert np.array_equal(x[low], x0[low]) and np.array_equal(r[low], r0[low])
+    assert x[up, 1] + r[up, 1] == pytest.approx(x0[up, 1] + 0.01 + 1e-9, abs=1e-7)
