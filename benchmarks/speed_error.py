@@ -5,9 +5,13 @@ scripts write, with the observed convergence order per case.
         [--png results/speed_error.png] [--md results/speed_error.md]
 
 Reads files written by benchmarks/validation.py and soil_validation.py ({"device": ..., "results":
-{case: [rows]}}), coupling_validation.py ({"device": ..., "rows": [rows with "case"]}) and
+{case: [rows]}}), coupling_validation.py ({"device": ..., "rows": [rows with "case"]}),
 darcy_reservoirs.py --dx (a list of such rows, each with its "device"), ``wall_s`` per
-row (its Darcy rows vary k at one dx, not a resolution series, and are left out). Each case's error is the
+row (its Darcy rows vary k at one dx, not a resolution series, and are left out), and piping_sweep.py's ramps
+(one run per file, one point: case "critical-head SCENE", the head at 0.5 mm of prism heave read by
+warpsph.piping.heave_onset_reading against the file's Terzaghi reference, the run's wall time, its card). Points
+of one case and device from several files make one series (a later file's point replaces one at the same
+resolution). Each case's error is the
 measure its row names (below, against the references of VALIDATION.md); the order is
 p = log(e_1/e_2)/log(N_2/N_1) between successive resolutions N (particles per length: ``n``, or
 1/dx), and the cost slope s = log(e_1/e_2)/log(w_1/w_2) (error against wall time: s = -p/(d+1)
@@ -28,7 +32,10 @@ MEASURES = {
     "geostatic": ("err_sigma_v", "geostatic column, sigma_v L2"),
     "submerged-soil": ("pore_pressure", "submerged soil, pore pressure L2"),
     "darcy-reservoirs": ("flux_error", "Darcy column, |q/(k dh/L) - 1|"),
+    "dam-break": ("front_mean_rel_err", "dam break, surge front mean |rel. err|"),
+    "critical-head": ("critical_head_error", "critical head by ramp, |H(0.5 mm)/H_Terzaghi - 1|"),
 }
+ONSET_HEAVE = 5e-4  # [m]: the prism heave at which a ramp is read (the 0.5 mm of the RESULTS tables)
 
 
 def resolution(row: dict) -> float:
@@ -39,16 +46,31 @@ def resolution(row: dict) -> float:
 
 
 def base_case(case) -> str:
-    """The MEASURES key of a series: its case name without the " k=..." that keeps one permeability's
-    resolution series apart from another's (darcy_reservoirs.py runs each k at each dx)."""
-    return str(case).split(" k=")[0]
+    """The MEASURES key of a series: its case name without what follows a space, the " k=..." that keeps one
+    permeability's resolution series apart from another's (darcy_reservoirs.py runs each k at each dx) or the
+    scene of a critical head."""
+    return str(case).split(" ")[0]
 
 
-def series(path: str) -> tuple[str, dict[str, list[tuple[float, float, float]]]]:
-    """(device, {case: [(resolution, wall_s, error), ...]}) of one JSON file; rows without the
-    case's error (a failed run) are skipped."""
+def cost_of(row: dict, cost: str) -> float:
+    """A row's cost: its wall time [s] (``cost`` = "wall"), or its particle-steps ("particle-steps": the
+    particles times the steps, a cost that does not depend on the card or on runs sharing it); nan where the
+    row does not say."""
+    if cost == "wall":
+        return float(row.get("wall_s", math.nan))
+    if "particle_steps" in row:
+        return float(row["particle_steps"])
+    return float(row["particles"]) * float(row["steps"]) if "particles" in row and "steps" in row else math.nan
+
+
+def series(path: str, cost: str = "wall") -> tuple[str, dict[str, list[tuple[float, float, float]]]]:
+    """(device, {case: [(resolution, cost, error), ...]}) of one JSON file (cost: see cost_of); rows without the
+    case's error (a failed run) or its cost are skipped."""
     with open(path) as fh:
         data = json.load(fh)
+    if isinstance(data, dict) and data.get("mode") == "ramp" and "heave" in data:  # piping_sweep.py: one ramp
+        data = {"device": data.get("gpu") or data.get("device", path), "precision": data.get("precision", "float32"),
+                "rows": [critical_head_row(data)]}
     if isinstance(data, list):  # darcy_reservoirs.py: a list of rows, each naming its case, device and k
         data = {"device": next((r["device"] for r in data if "device" in r), path),
                 "rows": [dict(r, case=f"{r['case']} k={r['k']:g}") if "k" in r else r for r in data]}
@@ -60,11 +82,21 @@ def series(path: str) -> tuple[str, dict[str, list[tuple[float, float, float]]]]
         if base_case(case) not in MEASURES:
             continue
         key = MEASURES[base_case(case)][0]
-        pts = [(resolution(r), float(r["wall_s"]), float(r[key])) for r in rows
-               if key in r and "wall_s" in r and math.isfinite(float(r[key])) and float(r[key]) > 0.0]
+        pts = [(resolution(r), cost_of(r, cost), float(r[key])) for r in rows
+               if key in r and math.isfinite(cost_of(r, cost)) and math.isfinite(float(r[key])) and float(r[key]) > 0.0]
         if pts:
             out[case] = sorted(pts)
     return label(data, path), out
+
+
+def critical_head_row(run: dict) -> dict:
+    """A piping_sweep.py ramp as a speed-against-error row: |H_c/H_ref - 1| with H_c the head at ONSET_HEAVE of
+    prism heave (heave_onset_reading; nan if the ramp stopped before it), the run's wall time and particle-steps."""
+    from warpsph.piping import heave_onset_reading  # noqa: PLC0415
+
+    _, h, _ = heave_onset_reading(run["t"], run["H"], run["heave"], ONSET_HEAVE)
+    return dict(case=f"critical-head {run['scene']}", dx=run["dx"], wall_s=run["wall"][-1],
+                particle_steps=run["particles"] * run["steps"][-1], critical_head_error=abs(h / run["reference"] - 1.0))
 
 
 def label(data: dict, path: str) -> str:
@@ -73,6 +105,15 @@ def label(data: dict, path: str) -> str:
     device = data.get("device", path)
     precision = data.get("precision", "float32")
     return device if precision == "float32" else f"{device}, {precision}"
+
+
+def merge(into: dict, cases: dict) -> None:
+    """Add a file's series to a device's: the points of one case join, sorted by resolution; at a resolution
+    both have, the later file's point is kept."""
+    for case, pts in cases.items():
+        by_res = {p[0]: p for p in into.get(case, [])}
+        by_res.update({p[0]: p for p in pts})
+        into[case] = sorted(by_res.values())
 
 
 def orders(pts: list[tuple[float, float, float]]) -> list[tuple[float, float]]:
@@ -85,8 +126,9 @@ def orders(pts: list[tuple[float, float, float]]) -> list[tuple[float, float]]:
     return res
 
 
-def table(files: dict[str, dict]) -> str:
-    lines = ["| case | device | resolution | wall s | error | order | error ~ wall^s |", "|---|---|---|---|---|---|---|"]
+def table(files: dict[str, dict], cost: str = "wall") -> str:
+    name = "wall s" if cost == "wall" else "particle-steps"
+    lines = [f"| case | device | resolution | {name} | error | order | error ~ cost^s |", "|---|---|---|---|---|---|---|"]
     for device, cases in files.items():
         for case, pts in cases.items():
             o = [(math.nan, math.nan)] + orders(pts)
@@ -97,7 +139,7 @@ def table(files: dict[str, dict]) -> str:
     return "\n".join(lines)
 
 
-def plot(files: dict[str, dict], path: str) -> bool:
+def plot(files: dict[str, dict], path: str, cost: str = "wall") -> bool:
     """One log-log panel per case; False (nothing written) without matplotlib."""
     try:
         import matplotlib  # noqa: PLC0415
@@ -118,8 +160,9 @@ def plot(files: dict[str, dict], path: str) -> bool:
             ax.loglog([w for _, w, _ in pts], [e for _, _, e in pts], "o-", label=device)
             for (n, w, e) in pts:
                 ax.annotate(f"{n:g}", (w, e), textcoords="offset points", xytext=(3, 3), fontsize=7)
-        ax.set_title(MEASURES[base_case(case)][1] + case[len(base_case(case)):], fontsize=9)
-        ax.set_xlabel("wall time [s]")
+        more = case[len(base_case(case)):].strip()  # k=..., or the scene
+        ax.set_title(MEASURES[base_case(case)][1] + (f"\n{more}" if more else ""), fontsize=9)
+        ax.set_xlabel("wall time [s]" if cost == "wall" else "particle-steps")
         ax.set_ylabel("error")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7)
@@ -134,16 +177,22 @@ def main(argv=None):
     ap.add_argument("json", nargs="+")
     ap.add_argument("--png", default=None, help="write the plot here")
     ap.add_argument("--md", default=None, help="write the table here")
+    ap.add_argument("--cost", choices=("wall", "particle-steps"), default="wall",
+                    help="the cost axis: wall time, or particles x steps (for runs that shared a card or ran on "
+                         "different ones: the files' points then make one series per precision, whatever the card; "
+                         "a later file's point replaces one at the same resolution)")
     args = ap.parse_args(argv)
     files = {}
     for path in args.json:
-        device, cases = series(path)
-        files.setdefault(device, {}).update(cases)
-    text = table(files)
+        device, cases = series(path, args.cost)
+        if args.cost == "particle-steps":  # a card's cost no more: one series per precision, whatever the card
+            device = "any card" + device[device.index(", float"):] if ", float" in device else "any card"
+        merge(files.setdefault(device, {}), cases)
+    text = table(files, args.cost)
     if args.md:
         with open(args.md, "w") as fh:
             fh.write(text + "\n")
-    if args.png and not plot(files, args.png):
+    if args.png and not plot(files, args.png, args.cost):
         print("(no plot: matplotlib is not installed, or no case has an error series)")
     print(text)
 

@@ -53,3 +53,38 @@ def test_a_float64_series_is_its_own_line(se, tmp_path):
                                                             "results": {"poiseuille": rows}}))
     labels = [se.series(str(tmp_path / f"{name}.json"))[0] for name in ("old", "f32", "f64")]
     assert labels == ["cpu (1 thread)", "cpu (1 thread)", "cpu (1 thread), float64"]
+
+
+def test_a_ramp_is_a_critical_head_point_and_files_join_into_a_series(se, tmp_path):
+    """A piping_sweep.py ramp file is one point: |H/H_ref - 1| at 0.5 mm of prism heave, read by
+    heave_onset_reading, at resolution 1/dx, costing its wall time or its particle-steps. Two files of one card
+    make one series (order from the pair); with --cost particle-steps, files of two cards do too, and a later
+    point replaces one at the same resolution."""
+    def ramp(dx, err, device, particles, steps, wall):
+        t = [0.1 * i for i in range(1, 21)]
+        ref = 0.2
+        # the heave passes 0.5 mm at t = 0.5 s, where the head (rising 0.01 m/s) is ref (1 + err)
+        H = [ref * (1 + err) + 0.01 * (ti - 0.5) for ti in t]
+        return dict(mode="ramp", scene="sheet-pile-dense", dx=dx, reference=ref, gpu=device, device="cuda:0",
+                    particles=particles, t=t, H=H, heave=[1e-3 * ti for ti in t], wall=[wall] * 20,
+                    steps=[steps] * 20)
+    files = [(0.005, 0.08, "cardA", 100, 1000, 10.0), (0.0025, 0.02, "cardA", 400, 2000, 40.0),
+             (0.00125, 0.005, "cardB", 1600, 4000, 90.0)]
+    paths = []
+    for k, f in enumerate(files):
+        paths.append(tmp_path / f"r{k}.json")
+        paths[-1].write_text(json.dumps(ramp(*f)))
+    device, cases = se.series(str(paths[0]))
+    (res, wall, err), = cases["critical-head sheet-pile-dense"]
+    assert device == "cardA" and res == pytest.approx(200) and wall == 10.0 and err == pytest.approx(0.08, rel=1e-9)
+    _, cases = se.series(str(paths[0]), "particle-steps")
+    assert cases["critical-head sheet-pile-dense"][0][1] == 100 * 1000
+    md = tmp_path / "t.md"
+    se.main([str(p) for p in paths] + ["--md", str(md)])
+    text = md.read_text()
+    assert "| critical-head sheet-pile-dense | cardA | 400 | 40 | 0.02 | 2.00 |" in text  # log(0.08/0.02)/log(2)
+    assert "| critical-head sheet-pile-dense | cardB | 800 | 90 | 0.005 |  |" in text
+    se.main([str(p) for p in paths] + [str(paths[1]), "--md", str(md), "--cost", "particle-steps"])
+    rows = [ln for ln in md.read_text().splitlines() if ln.startswith("| critical-head")]
+    assert len(rows) == 3 and all("| any card |" in ln for ln in rows)
+    assert "| 800 | 6.4e+06 | 0.005 | 2.00 |" in rows[2]
