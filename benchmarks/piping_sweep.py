@@ -121,7 +121,7 @@ def main(argv=None):
         sim.jitter("soil", args.jitter * dx, seed=args.seed)
     n_part = sum(len(v["position"]) for v in sim.frame().layers.values())
     rec = prior or dict(mode=args.mode, scene=args.scene, former_forms=args.former_forms, gradient=args.gradient, pore_shifting=sim.model.layers['water'].material.pore_shifting, dx=dx, permeability=sc.soil.permeability, reference=ref,
-               particles=n_part, device=args.device, jitter=args.jitter, seed=args.seed,
+               particles=n_part, device=args.device, precision=warpsph.PRECISION, jitter=args.jitter, seed=args.seed,
                gpu=wp.get_device(args.device).name, ramp_time=ramp_time,
                t=[], H=[], H_surface=[], heave=[], dmax=[], dmax_at=[], base_stress=[], base_head=[], moved=[], wall=[], steps=[])
     done = len(rec["t"])

@@ -8,8 +8,9 @@ Reads files written by benchmarks/validation.py and soil_validation.py ({"device
 {case: [rows]}}), coupling_validation.py ({"device": ..., "rows": [rows with "case"]}),
 darcy_reservoirs.py --dx (a list of such rows, each with its "device"), ``wall_s`` per
 row (its Darcy rows vary k at one dx, not a resolution series, and are left out), and piping_sweep.py's ramps
-(one run per file, one point: case "critical-head SCENE", the head at 0.5 mm of prism heave read by
-warpsph.piping.heave_onset_reading against the file's Terzaghi reference, the run's wall time, its card). Points
+(one run per file, one point: case "critical-head SCENE", the head at the scene's onset heave, 0.5 mm, read by
+warpsph.piping.heave_onset_reading against the file's Terzaghi reference, the run's wall time, its card and
+precision; files from before session 27 carry no precision and count as float32). Points
 of one case and device from several files make one series (a later file's point replaces one at the same
 resolution). Each case's error is the
 measure its row names (below, against the references of VALIDATION.md); the order is
@@ -35,7 +36,6 @@ MEASURES = {
     "dam-break": ("front_mean_rel_err", "dam break, surge front mean |rel. err|"),
     "critical-head": ("critical_head_error", "critical head by ramp, |H(0.5 mm)/H_Terzaghi - 1|"),
 }
-ONSET_HEAVE = 5e-4  # [m]: the prism heave at which a ramp is read (the 0.5 mm of the RESULTS tables)
 
 
 def resolution(row: dict) -> float:
@@ -90,11 +90,14 @@ def series(path: str, cost: str = "wall") -> tuple[str, dict[str, list[tuple[flo
 
 
 def critical_head_row(run: dict) -> dict:
-    """A piping_sweep.py ramp as a speed-against-error row: |H_c/H_ref - 1| with H_c the head at ONSET_HEAVE of
-    prism heave (heave_onset_reading; nan if the ramp stopped before it), the run's wall time and particle-steps."""
-    from warpsph.piping import heave_onset_reading  # noqa: PLC0415
+    """A piping_sweep.py ramp as a speed-against-error row: |H_c/H_ref - 1| with H_c the head at the scene's
+    onset heave (piping.onset_heave: D/150, 0.5 mm in the built-in scenes) read by heave_onset_reading (nan if
+    the ramp stopped before it), the run's wall time and particle-steps."""
+    from warpsph import builtin_scene  # noqa: PLC0415
+    from warpsph.piping import PileGeometry, heave_onset_reading, onset_heave  # noqa: PLC0415
 
-    _, h, _ = heave_onset_reading(run["t"], run["H"], run["heave"], ONSET_HEAVE)
+    thr = onset_heave(PileGeometry.from_scene(builtin_scene(run["scene"])))
+    _, h, _ = heave_onset_reading(run["t"], run["H"], run["heave"], thr)
     return dict(case=f"critical-head {run['scene']}", dx=run["dx"], wall_s=run["wall"][-1],
                 particle_steps=run["particles"] * run["steps"][-1], critical_head_error=abs(h / run["reference"] - 1.0))
 
